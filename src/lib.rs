@@ -1,0 +1,303 @@
+//! epsbake: bakes analytic shadows into glTF assets.
+//!
+//! Data flows one way: [`scene`] (load) → [`mesh`] + [`accel`] (prepare) → [`plan`] →
+//! visibility → refacet → shade ([`reference`] is the sampled bake) → [`output`] (write).
+//! [`bake_file`] runs the whole pipeline; `main.rs` only parses arguments and calls it.
+
+// `!(x < y)` is how this code says "not less, or NaN": the NaN-safe comparison we mean.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod accel;
+pub mod baked;
+pub mod geom;
+pub mod info;
+pub mod mesh;
+pub mod output;
+pub mod plan;
+pub mod reference;
+pub mod scene;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::accel::Bvh;
+use crate::baked::{BakedGeometry, BakedPrimitive};
+use crate::geom::{EpsilonSpec, Tolerance};
+use crate::output::{LightReport, Report, Timings, WriteError};
+use crate::plan::{Plan, PlanOptions};
+use crate::reference::SampledOptions;
+use crate::scene::{Light, LightKind, LightSource, LoadError, Scene};
+
+/// Progress of long stages, shown by the CLI as a bar on a terminal. Library callers that
+/// want nothing pass [`NoProgress`].
+pub trait Progress: Sync {
+    fn start(&self, stage: &str, total: u64);
+    fn inc(&self, n: u64);
+    fn finish(&self);
+}
+
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn start(&self, _: &str, _: u64) {}
+    fn inc(&self, _: u64) {}
+    fn finish(&self) {}
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Robust epsilon visibility (not available yet).
+    Analytic,
+    /// Per-vertex ray sampling.
+    Sampled,
+}
+
+impl Method {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Analytic => "analytic",
+            Method::Sampled => "sampled",
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct BakeOptions {
+    pub method: Method,
+    pub epsilon: EpsilonSpec,
+    pub sampled: SampledOptions,
+    pub plan: PlanOptions,
+    /// `--sun X,Y,Z`: extra directional lights travelling along these world directions.
+    pub suns: Vec<DVec3>,
+    /// Use the file's own lights (`--no-scene-lights` clears it).
+    pub scene_lights: bool,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        BakeOptions {
+            method: Method::Sampled,
+            epsilon: EpsilonSpec::default(),
+            sampled: SampledOptions {
+                subdivide: 0,
+                samples: 64,
+                one_sided: false,
+            },
+            plan: PlanOptions::default(),
+            suns: Vec::new(),
+            scene_lights: true,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error("{0}")]
+    Options(String),
+}
+
+/// The lights a bake uses, in report order: the file's (unless disabled), then `--sun`s.
+pub fn resolve_lights(scene: &Scene, opts: &BakeOptions) -> Result<Vec<Light>, BakeError> {
+    let mut lights = if opts.scene_lights {
+        scene.lights.clone()
+    } else {
+        Vec::new()
+    };
+    for (i, d) in opts.suns.iter().enumerate() {
+        let len = d.length();
+        if !(len.is_finite() && len > 0.0) {
+            return Err(BakeError::Options(format!(
+                "--sun {},{},{}: the direction must be a finite, non-zero vector",
+                d.x, d.y, d.z
+            )));
+        }
+        let direction = *d / len;
+        let (x_axis, y_axis) = direction.any_orthonormal_pair();
+        lights.push(Light {
+            name: format!("sun {i}"),
+            source: LightSource::CommandLine,
+            kind: LightKind::Directional,
+            color: DVec3::ONE,
+            intensity: 1.0,
+            position: DVec3::ZERO,
+            direction,
+            x_axis,
+            y_axis,
+            range: None,
+        });
+    }
+    Ok(lights)
+}
+
+/// Everything the bake made, before writing.
+pub struct Bake {
+    pub lights: Vec<Light>,
+    pub tolerance: Tolerance,
+    pub plan: Plan,
+    pub primitives: Vec<BakedPrimitive>,
+    pub topology: mesh::TopologySummary,
+    pub prepare_s: f64,
+    pub bake_s: f64,
+}
+
+/// Prepare, plan and bake a loaded scene.
+pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Result<Bake, BakeError> {
+    if opts.method == Method::Analytic {
+        return Err(BakeError::Options(
+            "--method analytic is not available yet in this version; use --method sampled".into(),
+        ));
+    }
+    if opts.sampled.subdivide > reference::subdivide::MAX_LEVEL {
+        return Err(BakeError::Options(format!(
+            "--subdivide {}: at most {} levels (each level multiplies triangles by 4)",
+            opts.sampled.subdivide,
+            reference::subdivide::MAX_LEVEL
+        )));
+    }
+    let lights = resolve_lights(scene, opts)?;
+    let tolerance = Tolerance::resolve(opts.epsilon, scene.bounds.diagonal());
+    if !(tolerance.eps.is_finite() && tolerance.eps >= 0.0) {
+        return Err(BakeError::Options(format!(
+            "epsilon {} must be a finite, non-negative length",
+            tolerance.eps
+        )));
+    }
+
+    let t0 = Instant::now();
+    let plan = plan::run(scene, &lights, &opts.plan);
+    let prepared = mesh::prepare(scene, tolerance.eps);
+    let mut occluder_triangles = Vec::new();
+    for &i in &plan.occluders {
+        let inst = &scene.instances[i];
+        occluder_triangles.extend(
+            inst.triangles
+                .iter()
+                .map(|t| t.map(|v| inst.positions[v as usize])),
+        );
+    }
+    let bvh = Bvh::build(&occluder_triangles);
+    let prepare_s = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    let geometry: Vec<_> = plan
+        .receivers
+        .par_iter()
+        .map(|&i| reference::output_geometry(&scene.instances[i], &opts.sampled))
+        .collect();
+    let total: u64 = geometry.iter().map(|(_, r)| r.len() as u64).sum();
+    progress.start("baking", total);
+    let primitives: Vec<BakedPrimitive> = plan
+        .receivers
+        .par_iter()
+        .zip(geometry)
+        .map(|(&i, geometry)| {
+            reference::bake_instance(
+                i,
+                &scene.instances[i],
+                &prepared.instances[i],
+                geometry,
+                &lights,
+                &bvh,
+                &tolerance,
+                &opts.sampled,
+                progress,
+            )
+        })
+        .collect();
+    progress.finish();
+    Ok(Bake {
+        lights,
+        tolerance,
+        plan,
+        primitives,
+        topology: prepared.summary,
+        prepare_s,
+        bake_s: t1.elapsed().as_secs_f64(),
+    })
+}
+
+/// load → bake → write, with the report.
+pub fn bake_file(
+    input: &Path,
+    output: &Path,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+) -> Result<Report, BakeError> {
+    let start = Instant::now();
+    let scene = scene::load(input)?;
+    let load_s = start.elapsed().as_secs_f64();
+    output::check_output_path(&scene, output)?;
+    let bake = bake(&scene, opts, progress)?;
+    let t = Instant::now();
+    let write = output::write(&scene, &bake.primitives, output)?;
+    let write_s = t.elapsed().as_secs_f64();
+    let mut report = report(&scene, opts, &bake, Some(output.to_path_buf()));
+    report.write = write;
+    report.timings = Timings {
+        load_s,
+        prepare_s: bake.prepare_s,
+        bake_s: bake.bake_s,
+        write_s,
+        total_s: start.elapsed().as_secs_f64(),
+    };
+    Ok(report)
+}
+
+fn report(scene: &Scene, opts: &BakeOptions, bake: &Bake, output: Option<PathBuf>) -> Report {
+    let tris = |list: &[usize]| -> usize {
+        list.iter()
+            .map(|&i| scene.instances[i].triangles.len())
+            .sum()
+    };
+    let mut output_triangles = 0;
+    let mut output_vertices = 0;
+    for b in &bake.primitives {
+        output_vertices += b.geometry.vertex_count();
+        output_triangles += match &b.geometry {
+            BakedGeometry::Original { .. } => scene.instances[b.instance].triangles.len(),
+            BakedGeometry::Refaceted { triangles, .. } => triangles.len(),
+        };
+    }
+    let mut warnings = scene.warnings.clone();
+    if !bake.plan.posed_skipped.is_empty() {
+        warnings.push(format!(
+            "{} skinned, morphed or animated instance(s) left out of the bake (--include-animated bakes animated nodes at rest)",
+            bake.plan.posed_skipped.len()
+        ));
+    }
+    if bake.lights.is_empty() {
+        warnings.push("no lights: the file has none (or --no-scene-lights) and no --sun was given; nothing baked".into());
+    }
+    Report {
+        input: scene.file.path.display().to_string(),
+        output: output.map(|o| o.display().to_string()),
+        method: opts.method.name(),
+        epsilon: bake.tolerance.eps,
+        epsilon_rel: bake.tolerance.eps / bake.tolerance.scene_diagonal,
+        scene_diagonal: bake.tolerance.scene_diagonal,
+        lights: bake
+            .lights
+            .iter()
+            .enumerate()
+            .map(|(i, l)| LightReport::new(i, l))
+            .collect(),
+        receiver_instances: bake.plan.receivers.len(),
+        occluder_instances: bake.plan.occluders.len(),
+        receiver_triangles: tris(&bake.plan.receivers),
+        occluder_triangles: tris(&bake.plan.occluders),
+        output_triangles,
+        output_vertices,
+        shadow_rays: bake.primitives.iter().map(|b| b.shadow_rays).sum(),
+        topology: bake.topology,
+        write: Default::default(),
+        timings: Default::default(),
+        warnings,
+    }
+}

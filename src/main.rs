@@ -1,0 +1,209 @@
+//! The `epsbake` command line: parses arguments, calls the library, maps the outcome to an
+//! exit code (0 success, 2 error) and one line on stderr.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use epsbake::geom::{DVec3, EpsilonSpec};
+use epsbake::plan::NameGlob;
+use epsbake::{BakeOptions, Method, Progress};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+#[derive(Parser)]
+#[command(name = "epsbake", version, about = "Bakes shadows into glTF assets")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Bake the shadows of the scene's lights into vertex colours (COLOR_0, _SHADOWMASK).
+    Bake(BakeArgs),
+    /// Describe a file: meshes, instances, triangles, lights, bounds and topology.
+    Info {
+        input: PathBuf,
+        /// Print JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Analytic,
+    Sampled,
+}
+
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// Input .gltf or .glb.
+    input: PathBuf,
+    /// Output .glb, or .gltf (with a sibling .bin).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Add a directional light travelling along the world direction X,Y,Z (repeatable).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    sun: Vec<String>,
+    /// Ignore the lights in the file.
+    #[arg(long)]
+    no_scene_lights: bool,
+    /// Bake method.
+    #[arg(long, value_enum, default_value = "sampled")]
+    method: MethodArg,
+    /// Sampled: subdivide each receiving triangle K times (×4 triangles per level).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    subdivide: u32,
+    /// Sampled, area lights: rays per vertex.
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    samples: u32,
+    /// ε in scene units.
+    #[arg(long, value_name = "E", conflicts_with = "epsilon_rel")]
+    epsilon: Option<f64>,
+    /// ε as a fraction of the scene's bounding-box diagonal [default: 1e-4].
+    #[arg(long, value_name = "R")]
+    epsilon_rel: Option<f64>,
+    /// Receiving nodes: a glob over node names (a node matches if it or an ancestor does).
+    #[arg(long, value_name = "GLOB")]
+    receivers: Option<String>,
+    /// Shadow-casting nodes: a glob over node names.
+    #[arg(long, value_name = "GLOB")]
+    occluders: Option<String>,
+    /// Trust the winding: faces turned away from a light are in shadow.
+    #[arg(long)]
+    one_sided: bool,
+    /// Bake nodes moved by animations too, at their rest transform.
+    #[arg(long)]
+    include_animated: bool,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+}
+
+fn parse_vec3(s: &str) -> Result<DVec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let values: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    match values {
+        Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
+            Ok(DVec3::new(v[0], v[1], v[2]))
+        }
+        _ => Err(format!("--sun {s:?}: expected three finite numbers X,Y,Z")),
+    }
+}
+
+/// An indicatif bar on a terminal; nothing in pipes, CI or with --quiet/--json.
+struct Bar(ProgressBar);
+
+impl Bar {
+    fn new(visible: bool) -> Bar {
+        let bar = ProgressBar::hidden();
+        if visible {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        bar.set_style(
+            ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        Bar(bar)
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, stage: &str, total: u64) {
+        self.0.set_message(stage.to_string());
+        self.0.set_length(total);
+        self.0.set_position(0);
+    }
+    fn inc(&self, n: u64) {
+        self.0.inc(n);
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+fn bake(args: BakeArgs) -> Result<(), String> {
+    let suns = args
+        .sun
+        .iter()
+        .map(|s| parse_vec3(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let epsilon = match (args.epsilon, args.epsilon_rel) {
+        (Some(e), _) => EpsilonSpec::Absolute(e),
+        (None, Some(r)) => EpsilonSpec::Relative(r),
+        (None, None) => EpsilonSpec::default(),
+    };
+    let mut opts = BakeOptions {
+        method: match args.method {
+            MethodArg::Analytic => Method::Analytic,
+            MethodArg::Sampled => Method::Sampled,
+        },
+        epsilon,
+        suns,
+        scene_lights: !args.no_scene_lights,
+        ..Default::default()
+    };
+    opts.sampled.subdivide = args.subdivide;
+    opts.sampled.samples = args.samples;
+    opts.sampled.one_sided = args.one_sided;
+    opts.plan.receivers = args.receivers.as_deref().map(NameGlob::new);
+    opts.plan.occluders = args.occluders.as_deref().map(NameGlob::new);
+    opts.plan.include_animated = args.include_animated;
+
+    let visible = !args.quiet && !args.json && std::io::stderr().is_terminal();
+    let bar = Bar::new(visible);
+    let run = || epsbake::bake_file(&args.input, &args.output, &opts, &bar);
+    let result = match args.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| format!("--threads {n}: {e}"))?
+            .install(run),
+        None => run(),
+    };
+    let report = result.map_err(|e| e.to_string())?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+        );
+    } else if !args.quiet {
+        eprint!("{report}");
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Bake(args) => bake(args),
+        Command::Info { input, json } => epsbake::info::info(&input, EpsilonSpec::default())
+            .map_err(|e| e.to_string())
+            .and_then(|report| {
+                if json {
+                    serde_json::to_string_pretty(&report)
+                        .map(|s| println!("{s}"))
+                        .map_err(|e| e.to_string())
+                } else {
+                    print!("{report}");
+                    Ok(())
+                }
+            }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("epsbake: error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! Point visibility by ray casting: the ground truth the analytic bake is measured against,
+//! and the per-vertex sampled bake users would otherwise run.
+//!
+//! The value for a point and a light is occluded ÷ unoccluded direct irradiance: one ray for
+//! directional, point and spot lights, N stratified rays over an area light weighted by the
+//! emitter's and receiver's cosines over distance².
+
+use glam::DVec3;
+
+use crate::accel::{Bvh, Ray};
+use crate::geom::rng::SplitMix64;
+use crate::geom::Tolerance;
+use crate::scene::{Light, LightKind};
+
+/// A point on a receiver.
+#[derive(Debug, Clone, Copy)]
+pub struct ReceiverPoint {
+    pub position: DVec3,
+    /// Unit normal; outward for a closed component (or as wound, with `--one-sided`).
+    pub normal: DVec3,
+    /// The normal is trusted: the side it points away from is the receiver's own inside
+    /// (closed, consistently wound component, or `--one-sided`). Otherwise the surface is a
+    /// two-sided sheet, lit from whichever side faces the light.
+    pub oriented: bool,
+}
+
+/// Relative irradiance at a point from one light, with and without occluders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Irradiance {
+    pub occluded: f64,
+    pub unoccluded: f64,
+    /// Shadow rays cast for it.
+    pub rays: u64,
+}
+
+impl Irradiance {
+    pub const NONE: Irradiance = Irradiance {
+        occluded: 0.0,
+        unoccluded: 0.0,
+        rays: 0,
+    };
+
+    /// The shadow value in [0, 1]. Where no light arrives even unoccluded: 0 on an oriented
+    /// surface facing away (its own body blocks the light), 1 elsewhere (outside a spot cone,
+    /// beyond range, behind an area light: nothing to shadow).
+    pub fn visibility(&self, oriented_facing_away: bool) -> f64 {
+        if self.unoccluded > 0.0 {
+            (self.occluded / self.unoccluded).clamp(0.0, 1.0)
+        } else if oriented_facing_away {
+            0.0
+        } else {
+            1.0
+        }
+    }
+}
+
+/// What a sampler needs besides the point and the light.
+pub struct Sampler<'a> {
+    pub occluders: &'a Bvh,
+    pub tolerance: &'a Tolerance,
+    /// Rays per point for area lights.
+    pub area_samples: u32,
+}
+
+/// The light's luminance weight (for combining lights into one factor).
+pub fn luminance(light: &Light) -> f64 {
+    (0.2126 * light.color.x + 0.7152 * light.color.y + 0.0722 * light.color.z) * light.intensity
+}
+
+impl Sampler<'_> {
+    /// Visibility of `light` from `point`, and whether the point faces away on an oriented
+    /// surface. `seed` fixes the area-light samples for this point.
+    pub fn irradiance(
+        &self,
+        point: &ReceiverPoint,
+        light: &Light,
+        seed: u64,
+    ) -> (Irradiance, bool) {
+        let toward_light = match light.kind {
+            LightKind::Directional => -light.direction,
+            _ => (light.position - point.position).normalize_or_zero(),
+        };
+        let facing = point.normal.dot(toward_light);
+        let side = if point.oriented || facing >= 0.0 {
+            point.normal
+        } else {
+            -point.normal
+        };
+        let facing_away = point.oriented && facing <= 0.0;
+        if facing_away && !light.kind.is_area() {
+            return (Irradiance::NONE, true);
+        }
+        let origin = point.position + side * self.tolerance.ray_offset;
+        let irr = match light.kind {
+            LightKind::Directional => {
+                let cos = side.dot(toward_light).max(0.0);
+                self.hard(origin, toward_light, f64::INFINITY, cos)
+            }
+            LightKind::Point | LightKind::Spot { .. } => {
+                let to = light.position - origin;
+                let d = to.length();
+                if d <= self.tolerance.ray_offset {
+                    return (Irradiance::NONE, facing_away);
+                }
+                let dir = to / d;
+                let e = side.dot(dir).max(0.0) * punctual_attenuation(light, -dir, d) / (d * d);
+                self.hard(origin, dir, d - self.tolerance.ray_offset, e)
+            }
+            LightKind::Rect { .. } | LightKind::Disk { .. } => self.area(origin, side, light, seed),
+        };
+        (irr, facing_away)
+    }
+
+    fn hard(&self, origin: DVec3, dir: DVec3, t_max: f64, unoccluded: f64) -> Irradiance {
+        if unoccluded <= 0.0 {
+            return Irradiance::NONE;
+        }
+        let ray = Ray::new(origin, dir);
+        let blocked = self
+            .occluders
+            .any_hit(&ray, self.tolerance.ray_offset, t_max);
+        Irradiance {
+            occluded: if blocked { 0.0 } else { unoccluded },
+            unoccluded,
+            rays: 1,
+        }
+    }
+
+    fn area(&self, origin: DVec3, normal: DVec3, light: &Light, seed: u64) -> Irradiance {
+        let n = self.area_samples.max(1) as usize;
+        let rows = (n as f64).sqrt().floor().max(1.0) as usize;
+        let cols = n.div_ceil(rows);
+        let mut rng = SplitMix64::new(seed);
+        let mut irr = Irradiance::NONE;
+        for k in 0..n {
+            let (r, c) = (k / cols, k % cols);
+            let u = (c as f64 + rng.next_f64()) / cols as f64;
+            let v = (r as f64 + rng.next_f64()) / rows as f64;
+            let y = area_point(light, u, v);
+            let to = y - origin;
+            let d2 = to.length_squared();
+            if d2 <= 0.0 {
+                continue;
+            }
+            let d = d2.sqrt();
+            let dir = to / d;
+            let cos_emitter = (-dir).dot(light.direction);
+            let cos_receiver = normal.dot(dir);
+            if cos_emitter <= 0.0 || cos_receiver <= 0.0 {
+                continue;
+            }
+            let w = cos_emitter * cos_receiver / d2;
+            irr.unoccluded += w;
+            irr.rays += 1;
+            let ray = Ray::new(origin, dir);
+            if !self.occluders.any_hit(
+                &ray,
+                self.tolerance.ray_offset,
+                d - self.tolerance.ray_offset,
+            ) {
+                irr.occluded += w;
+            }
+        }
+        // Monte Carlo estimate of ∫ cosθe cosθr / d² dA over the emitter: radiance × this is
+        // the irradiance.
+        let scale = emitter_area(light) / n as f64;
+        irr.occluded *= scale;
+        irr.unoccluded *= scale;
+        irr
+    }
+}
+
+/// A point on an area light from (u, v) ∈ [0, 1)²: uniform over the rectangle, and over the
+/// disk by the concentric (area-preserving) map.
+pub fn area_point(light: &Light, u: f64, v: f64) -> DVec3 {
+    match light.kind {
+        LightKind::Rect { width, height } => {
+            light.position
+                + light.x_axis * ((u - 0.5) * width)
+                + light.y_axis * ((v - 0.5) * height)
+        }
+        LightKind::Disk { diameter } => {
+            let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+            let (r, phi) = if a == 0.0 && b == 0.0 {
+                (0.0, 0.0)
+            } else if a.abs() > b.abs() {
+                (a, std::f64::consts::FRAC_PI_4 * (b / a))
+            } else {
+                (
+                    b,
+                    std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a / b),
+                )
+            };
+            let r = r * diameter * 0.5;
+            light.position + light.x_axis * (r * phi.cos()) + light.y_axis * (r * phi.sin())
+        }
+        _ => light.position,
+    }
+}
+
+pub fn emitter_area(light: &Light) -> f64 {
+    match light.kind {
+        LightKind::Rect { width, height } => width * height,
+        LightKind::Disk { diameter } => std::f64::consts::PI * diameter * diameter * 0.25,
+        _ => 0.0,
+    }
+}
+
+/// `KHR_lights_punctual` range window and spot cone falloff at distance `d` along the unit
+/// direction `from_light` (light → point).
+fn punctual_attenuation(light: &Light, from_light: DVec3, d: f64) -> f64 {
+    let range = match light.range {
+        Some(r) if r > 0.0 => (1.0 - (d / r).powi(4)).clamp(0.0, 1.0),
+        _ => 1.0,
+    };
+    let cone = match light.kind {
+        LightKind::Spot {
+            inner_cone,
+            outer_cone,
+        } => {
+            let cd = from_light.dot(light.direction);
+            let (ci, co) = (inner_cone.cos(), outer_cone.cos());
+            if ci - co > 0.0 {
+                ((cd - co) / (ci - co)).clamp(0.0, 1.0).powi(2)
+            } else if cd >= co {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        _ => 1.0,
+    };
+    range * cone
+}

@@ -1,0 +1,8 @@
+//! One integration binary, grouped by feature (ripgrep's layout).
+
+mod bad_input;
+mod cli;
+mod determinism;
+mod roundtrip;
+mod sampled;
+mod util;
