@@ -13,3 +13,4 @@ cargo clippy --all-targets -- -D warnings
 cargo test
 EPSBAKE_BENCH_QUICK=1 cargo bench --bench foundation
 EPSBAKE_BENCH_QUICK=1 cargo bench --bench bake
+EPSBAKE_BENCH_QUICK=1 cargo bench --bench analytic

@@ -14,8 +14,11 @@ pub mod info;
 pub mod mesh;
 pub mod output;
 pub mod plan;
+pub mod refacet;
 pub mod reference;
 pub mod scene;
+pub mod shade;
+pub mod visibility;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -49,7 +52,7 @@ impl Progress for NoProgress {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
-    /// Robust epsilon visibility (not available yet).
+    /// Robust epsilon visibility: shadow boundaries of hard lights, faces split along them.
     Analytic,
     /// Per-vertex ray sampling.
     Sampled,
@@ -74,6 +77,8 @@ pub struct BakeOptions {
     pub suns: Vec<DVec3>,
     /// Use the file's own lights (`--no-scene-lights` clears it).
     pub scene_lights: bool,
+    /// `--ground-plane`: add a ground square this many times the scene's width (0: none).
+    pub ground_plane: f64,
 }
 
 impl Default for BakeOptions {
@@ -89,6 +94,7 @@ impl Default for BakeOptions {
             plan: PlanOptions::default(),
             suns: Vec::new(),
             scene_lights: true,
+            ground_plane: 0.0,
         }
     }
 }
@@ -143,17 +149,14 @@ pub struct Bake {
     pub plan: Plan,
     pub primitives: Vec<BakedPrimitive>,
     pub topology: mesh::TopologySummary,
+    /// The analytic stages' counts (the paper's Table 1), for `--method analytic`.
+    pub analytic: Option<shade::AnalyticStats>,
     pub prepare_s: f64,
     pub bake_s: f64,
 }
 
 /// Prepare, plan and bake a loaded scene.
 pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Result<Bake, BakeError> {
-    if opts.method == Method::Analytic {
-        return Err(BakeError::Options(
-            "--method analytic is not available yet in this version; use --method sampled".into(),
-        ));
-    }
     if opts.sampled.subdivide > reference::subdivide::MAX_LEVEL {
         return Err(BakeError::Options(format!(
             "--subdivide {}: at most {} levels (each level multiplies triangles by 4)",
@@ -186,6 +189,28 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
     let prepare_s = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();
+    if opts.method == Method::Analytic {
+        let (primitives, stats) = shade::bake_analytic(
+            scene,
+            &prepared,
+            &plan,
+            &lights,
+            &bvh,
+            &tolerance,
+            opts.sampled.samples,
+            progress,
+        );
+        return Ok(Bake {
+            lights,
+            tolerance,
+            plan,
+            primitives,
+            topology: prepared.summary,
+            analytic: Some(stats),
+            prepare_s,
+            bake_s: t1.elapsed().as_secs_f64(),
+        });
+    }
     let geometry: Vec<_> = plan
         .receivers
         .par_iter()
@@ -218,6 +243,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
         plan,
         primitives,
         topology: prepared.summary,
+        analytic: None,
         prepare_s,
         bake_s: t1.elapsed().as_secs_f64(),
     })
@@ -231,7 +257,10 @@ pub fn bake_file(
     progress: &dyn Progress,
 ) -> Result<Report, BakeError> {
     let start = Instant::now();
-    let scene = scene::load(input)?;
+    let mut scene = scene::load(input)?;
+    if opts.ground_plane > 0.0 {
+        scene = scene::with_ground_plane(scene, opts.ground_plane)?;
+    }
     let load_s = start.elapsed().as_secs_f64();
     output::check_output_path(&scene, output)?;
     let bake = bake(&scene, opts, progress)?;
@@ -296,6 +325,7 @@ fn report(scene: &Scene, opts: &BakeOptions, bake: &Bake, output: Option<PathBuf
         output_vertices,
         shadow_rays: bake.primitives.iter().map(|b| b.shadow_rays).sum(),
         topology: bake.topology,
+        analytic: bake.analytic,
         write: Default::default(),
         timings: Default::default(),
         warnings,

@@ -74,6 +74,10 @@ struct BakeArgs {
     /// Trust the winding: faces turned away from a light are in shadow.
     #[arg(long)]
     one_sided: bool,
+    /// Add a ground square under the scene (SCALE × its width; default 3 when given without a
+    /// value), baked with everything else: to see an asset's contact shadow on its own.
+    #[arg(long, value_name = "SCALE", num_args = 0..=1, default_missing_value = "3")]
+    ground_plane: Option<f64>,
     /// Bake nodes moved by animations too, at their rest transform.
     #[arg(long)]
     include_animated: bool,
@@ -158,6 +162,7 @@ fn bake(args: BakeArgs) -> Result<(), String> {
     opts.plan.receivers = args.receivers.as_deref().map(NameGlob::new);
     opts.plan.occluders = args.occluders.as_deref().map(NameGlob::new);
     opts.plan.include_animated = args.include_animated;
+    opts.ground_plane = args.ground_plane.unwrap_or(0.0);
 
     let visible = !args.quiet && !args.json && std::io::stderr().is_terminal();
     let bar = Bar::new(visible);

@@ -38,16 +38,24 @@ impl B {
     #[inline(always)]
     fn grow(&mut self, o: &B) {
         for a in 0..3 {
-            self.lo[a] = if o.lo[a] < self.lo[a] { o.lo[a] } else { self.lo[a] };
-            self.hi[a] = if o.hi[a] > self.hi[a] { o.hi[a] } else { self.hi[a] };
+            self.lo[a] = if o.lo[a] < self.lo[a] {
+                o.lo[a]
+            } else {
+                self.lo[a]
+            };
+            self.hi[a] = if o.hi[a] > self.hi[a] {
+                o.hi[a]
+            } else {
+                self.hi[a]
+            };
         }
     }
 
     #[inline(always)]
     fn grow_point(&mut self, p: &[f64; 3]) {
-        for a in 0..3 {
-            self.lo[a] = if p[a] < self.lo[a] { p[a] } else { self.lo[a] };
-            self.hi[a] = if p[a] > self.hi[a] { p[a] } else { self.hi[a] };
+        for (a, &x) in p.iter().enumerate() {
+            self.lo[a] = if x < self.lo[a] { x } else { self.lo[a] };
+            self.hi[a] = if x > self.hi[a] { x } else { self.hi[a] };
         }
     }
 
@@ -83,14 +91,26 @@ impl B {
     }
 }
 
-/// What the build needs per input triangle.
-pub(crate) struct BuildPrims {
-    /// Node-box bounds of each input triangle (already grown as the tree needs them).
-    pub bounds: Vec<B>,
-    pub centroid: Vec<[f64; 3]>,
+/// What the build needs per triangle, moved around with it while partitioning (so that the
+/// build reads memory sequentially).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PrimRef {
+    /// Node-box bounds of the triangle (already grown as the tree needs them); its centre is
+    /// the centroid the splits bin.
+    pub b: B,
+    /// Index in the input slice.
+    pub id: u32,
+}
+
+impl PrimRef {
+    #[inline(always)]
+    fn centroid(&self, a: usize) -> f64 {
+        0.5 * (self.b.lo[a] + self.b.hi[a])
+    }
 }
 
 /// The largest f32 ≤ x (−∞ for NaN).
+#[inline]
 pub(crate) fn f32_down(x: f64) -> f32 {
     if x.is_nan() {
         return f32::NEG_INFINITY;
@@ -104,6 +124,7 @@ pub(crate) fn f32_down(x: f64) -> f32 {
 }
 
 /// The smallest f32 ≥ x (+∞ for NaN).
+#[inline]
 pub(crate) fn f32_up(x: f64) -> f32 {
     if x.is_nan() {
         return f32::INFINITY;
@@ -187,10 +208,10 @@ pub(crate) struct Tree2 {
     pub order: Vec<u32>,
 }
 
-/// Builds the binary tree over `refs` (input indices of the triangles to include).
-pub(crate) fn build_tree2(prims: &BuildPrims, mut refs: Vec<u32>) -> Tree2 {
+/// Builds the binary tree over `refs` (the triangles to include).
+pub(crate) fn build_tree2(mut refs: Vec<PrimRef>) -> Tree2 {
     let mut nodes = Vec::with_capacity(refs.len() / 2 + 1);
-    let root = build_level(prims, &mut refs, 0, 1, &mut nodes);
+    let root = build_level(&mut refs, 0, 1, &mut nodes, &mut Scratch::new());
     let (root_lo, root_hi) = rounded(&root.bounds);
     Tree2 {
         nodes,
@@ -198,25 +219,25 @@ pub(crate) fn build_tree2(prims: &BuildPrims, mut refs: Vec<u32>) -> Tree2 {
         root_lo,
         root_hi,
         root_bounds: root.bounds,
-        order: refs,
+        order: refs.iter().map(|r| r.id).collect(),
     }
 }
 
 fn build_level(
-    prims: &BuildPrims,
-    refs: &mut [u32],
+    refs: &mut [PrimRef],
     offset: u32,
     depth: u32,
     out: &mut Vec<Node2>,
+    scratch: &mut Scratch,
 ) -> ChildRef {
     let mut bounds = B::EMPTY;
     let mut cb = B::EMPTY;
-    for &i in refs.iter() {
-        bounds.grow(&prims.bounds[i as usize]);
-        cb.grow_point(&prims.centroid[i as usize]);
+    for r in refs.iter() {
+        bounds.grow(&r.b);
+        cb.grow_point(&[r.centroid(0), r.centroid(1), r.centroid(2)]);
     }
     let n = refs.len();
-    let (mid, axis) = match choose_split(prims, refs, &bounds, &cb, depth) {
+    let (mid, axis) = match choose_split(refs, &bounds, &cb, depth, scratch) {
         None => {
             return ChildRef {
                 bounds,
@@ -242,12 +263,12 @@ fn build_level(
         let ((mut cl, lv), (mut cr, rv)) = rayon::join(
             || {
                 let mut v = Vec::new();
-                let c = build_level(prims, l, offset, depth + 1, &mut v);
+                let c = build_level(l, offset, depth + 1, &mut v, scratch);
                 (c, v)
             },
             || {
                 let mut v = Vec::new();
-                let c = build_level(prims, r, roff, depth + 1, &mut v);
+                let c = build_level(r, roff, depth + 1, &mut v, &mut Scratch::new());
                 (c, v)
             },
         );
@@ -259,8 +280,8 @@ fn build_level(
         shift(&mut cr.link, base);
         (cl, cr)
     } else {
-        let cl = build_level(prims, l, offset, depth + 1, out);
-        let cr = build_level(prims, r, roff, depth + 1, out);
+        let cl = build_level(l, offset, depth + 1, out, scratch);
+        let cr = build_level(r, roff, depth + 1, out, scratch);
         (cl, cr)
     };
     out[me] = Node2::new([cl, cr], axis);
@@ -285,22 +306,41 @@ fn append_shifted(out: &mut Vec<Node2>, nodes: Vec<Node2>, base: u32) {
     }));
 }
 
+/// Per-thread bins of `choose_split`, reused from node to node.
+struct Scratch {
+    bin_bounds: [[B; BINS]; 3],
+    bin_count: [[u32; BINS]; 3],
+}
+
+impl Scratch {
+    fn new() -> Box<Scratch> {
+        Box::new(Scratch {
+            bin_bounds: [[B::EMPTY; BINS]; 3],
+            bin_count: [[0; BINS]; 3],
+        })
+    }
+}
+
 /// Decides leaf (`None`) or split; on a split, partitions `refs` and returns the size of the
 /// left part (in `1..n`) and the split axis.
 fn choose_split(
-    prims: &BuildPrims,
-    refs: &mut [u32],
+    refs: &mut [PrimRef],
     bounds: &B,
     cb: &B,
     depth: u32,
+    scratch: &mut Scratch,
 ) -> Option<(usize, u8)> {
     let n = refs.len();
     if n <= 1 {
         return None;
     }
-    let extent = [cb.hi[0] - cb.lo[0], cb.hi[1] - cb.lo[1], cb.hi[2] - cb.lo[2]];
+    let extent = [
+        cb.hi[0] - cb.lo[0],
+        cb.hi[1] - cb.lo[1],
+        cb.hi[2] - cb.lo[2],
+    ];
     if depth > MAX_SAH_DEPTH {
-        return Some(median_split(prims, refs, extent));
+        return Some(median_split(refs, extent));
     }
     let bins = n.clamp(2, BINS);
     let mut scale = [0.0; 3];
@@ -310,15 +350,19 @@ fn choose_split(
         }
     }
     // Binned SAH over all three axes in one pass over the triangles.
-    let mut bin_bounds = [[B::EMPTY; BINS]; 3];
-    let mut bin_count = [[0u32; BINS]; 3];
-    for &i in refs.iter() {
-        let c = &prims.centroid[i as usize];
-        let b = &prims.bounds[i as usize];
+    let Scratch {
+        bin_bounds,
+        bin_count,
+    } = scratch;
+    for a in 0..3 {
+        bin_bounds[a][..bins].fill(B::EMPTY);
+        bin_count[a][..bins].fill(0);
+    }
+    for r in refs.iter() {
         for a in 0..3 {
-            let k = bin_of(c[a], cb.lo[a], scale[a], bins);
+            let k = bin_of(r.centroid(a), cb.lo[a], scale[a], bins);
             bin_count[a][k] += 1;
-            bin_bounds[a][k].grow(b);
+            bin_bounds[a][k].grow(&r.b);
         }
     }
     let mut best: Option<(f64, usize, usize)> = None; // (cost, axis, split bin)
@@ -346,7 +390,11 @@ fn choose_split(
                 continue;
             }
             let cost = acc.half_area() * cnt as f64 + right_area[s] * right_count[s] as f64;
-            if best.map_or(true, |(c, _, _)| cost < c) {
+            let better = match best {
+                Some((c, _, _)) => cost < c,
+                None => true,
+            };
+            if better {
                 best = Some((cost, a, s));
             }
         }
@@ -364,9 +412,7 @@ fn choose_split(
                 return None;
             }
             let (lo, s) = (cb.lo[axis], scale[axis]);
-            let mid = partition(refs, |i| {
-                bin_of(prims.centroid[i as usize][axis], lo, s, bins) < split
-            });
+            let mid = partition(refs, |r| bin_of(r.centroid(axis), lo, s, bins) < split);
             debug_assert!(mid > 0 && mid < n);
             Some((mid, axis as u8))
         }
@@ -378,16 +424,17 @@ fn choose_split(
 
 #[inline(always)]
 fn bin_of(c: f64, lo: f64, scale: f64, bins: usize) -> usize {
-    let b = ((c - lo) * scale) as usize; // saturating: negative/NaN → 0
-    b.min(bins - 1)
+    // Saturating conversion (negative or NaN → 0), to i32 since that is cheap on x86.
+    let b = ((c - lo) * scale) as i32;
+    b.clamp(0, bins as i32 - 1) as usize
 }
 
 /// In-place partition, elements with `pred` first. Deterministic.
-fn partition(refs: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
+fn partition(refs: &mut [PrimRef], pred: impl Fn(&PrimRef) -> bool) -> usize {
     let mut i = 0;
     let mut j = refs.len();
     while i < j {
-        if pred(refs[i]) {
+        if pred(&refs[i]) {
             i += 1;
         } else {
             j -= 1;
@@ -398,7 +445,7 @@ fn partition(refs: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
 }
 
 /// Object median along the longest centroid axis (ties by input index).
-fn median_split(prims: &BuildPrims, refs: &mut [u32], ext: [f64; 3]) -> (usize, u8) {
+fn median_split(refs: &mut [PrimRef], ext: [f64; 3]) -> (usize, u8) {
     let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
         0
     } else if ext[1] >= ext[2] {
@@ -407,10 +454,10 @@ fn median_split(prims: &BuildPrims, refs: &mut [u32], ext: [f64; 3]) -> (usize, 
         2
     };
     let mid = refs.len() / 2;
-    refs.select_nth_unstable_by(mid, |&a, &b| {
-        let ca = prims.centroid[a as usize][axis];
-        let cb = prims.centroid[b as usize][axis];
-        ca.total_cmp(&cb).then(a.cmp(&b))
+    refs.select_nth_unstable_by(mid, |a, b| {
+        a.centroid(axis)
+            .total_cmp(&b.centroid(axis))
+            .then(a.id.cmp(&b.id))
     });
     (mid, axis as u8)
 }
@@ -427,10 +474,10 @@ pub(crate) struct Node4 {
     pub count: [u8; 4],
     /// Bit `c`: lane `c` is a leaf (or empty).
     pub leaf: u8,
-    /// Per ray-direction octant (bit `a` set: negative direction along axis `a`), the lanes
-    /// in front-to-back order of the binary splits they came from, 2 bits each, nearest in
-    /// the low bits.
-    pub order: [u8; 8],
+    /// Per ray-direction octant (bit `a` set: negative direction along axis `a`), each
+    /// lane's position (bits `2c..2c+2`, 0 = nearest) in the front-to-back order of the binary
+    /// splits the lanes came from.
+    pub rank: [u8; 8],
     _pad: [u8; 3],
 }
 
@@ -447,7 +494,7 @@ impl Node4 {
         child: [0; 4],
         count: [0; 4],
         leaf: 0b1111,
-        order: [0b11_10_01_00; 8],
+        rank: [0b11_10_01_00; 8],
         _pad: [0; 3],
     };
 
@@ -473,8 +520,16 @@ impl Node4 {
     /// Lane `c`'s box in f64.
     pub fn lane_box(&self, c: usize) -> Aabb {
         Aabb {
-            min: DVec3::new(self.b[0][c] as f64, self.b[1][c] as f64, self.b[2][c] as f64),
-            max: DVec3::new(self.b[3][c] as f64, self.b[4][c] as f64, self.b[5][c] as f64),
+            min: DVec3::new(
+                self.b[0][c] as f64,
+                self.b[1][c] as f64,
+                self.b[2][c] as f64,
+            ),
+            max: DVec3::new(
+                self.b[3][c] as f64,
+                self.b[4][c] as f64,
+                self.b[5][c] as f64,
+            ),
         }
     }
 }
@@ -639,14 +694,28 @@ fn collapse_node(t: &Tree2, table: &CollapseTable, node: u32, out: &mut Tree4) -
                 pos += 1;
             }
         }
-        node4.order[oct] = code;
+        // Invert: position of each lane.
+        let mut rank = 0u8;
+        for pos in 0..4 {
+            let lane = (code >> (2 * pos)) & 3;
+            rank |= (pos as u8) << (2 * lane);
+        }
+        node4.rank[oct] = rank;
     }
     // Leaf lanes first, so that a node's packets are adjacent.
     for (c, &k) in lanes.iter().enumerate() {
         if let Item::Lane(lo, hi, Link::Leaf { first, count }) = arena[k] {
             out.leaves.push((first, count));
             let packet = out.leaves.len() as u32 - 1;
-            node4.set(c, lo, hi, Link::Leaf { first: packet, count });
+            node4.set(
+                c,
+                lo,
+                hi,
+                Link::Leaf {
+                    first: packet,
+                    count,
+                },
+            );
         }
     }
     let mut depth = 0;

@@ -1,40 +1,50 @@
-//! A 4-wide BVH over triangles, built with binned SAH, traversed in f64.
+//! A 4-wide BVH over triangles in f64.
 //!
-//! Build ([`super::build`]): a binary tree by binned SAH (32 bins on each axis, leaves of at
-//! most [`MAX_LEAF`] triangles), collapsed into 4-wide nodes. Layout: a flat array of
-//! 128-byte nodes (two cache lines) holding, per child lane, its box in f32 rounded outward
-//! (conservative) and its link; triangles are stored reordered into leaf order, precomputed as
-//! `(v0, e1, e2)` in f64 for Möller–Trumbore.
+//! Build ([`super::build`]): a binary tree by binned SAH (up to 32 bins on each axis, leaves
+//! of at most [`MAX_LEAF`] = 2 triangles), collapsed SAH-optimally into 4-wide nodes. Layout:
+//! a flat array of 128-byte nodes (two cache lines) holding, per child lane, its box in f32
+//! rounded outward (conservative), its link, and per ray-direction octant the lanes'
+//! front-to-back rank. A leaf's two triangles are stored as indices into the deduplicated
+//! f64 vertices (in leaf order) and tested together, structure-of-arrays, by Möller–Trumbore
+//! on `(v0, v1 − v0, v2 − v0)`: the same operations as [`super::intersect_triangle`], so
+//! results are bit-identical to it. (Indexing instead of storing `(v0, e1, e2)` per triangle
+//! makes the tree a third smaller, 3.7 MB instead of 7.3 MB for the bunny, which measured
+//! faster for incoherent rays than saving the subtractions.)
 //!
-//! Traversal: slab tests in f64 on the f32 boxes, near/far planes chosen by the sign of the
-//! ray direction per axis; `0 · ∞` (a ray in a box's face plane with a zero direction
-//! component) gives NaN, which never constrains the interval; exit distances are widened by a
-//! few ulps (Ize 2013) so no box is missed by rounding. Leaf children are tested first, then
-//! interior children are visited nearest-entry first.
+//! Traversal: box tests in f32, four lanes at once, made conservative by a per-ray slack (see
+//! `RayData`), near/far planes chosen by the sign of the direction per axis; `0 · ∞` (a ray
+//! in a box's face plane with a zero direction component) gives NaN, which never constrains
+//! the interval. Leaf lanes are tested first, then interior lanes are visited front to back
+//! (the order of the binary splits they came from, for the ray's octant). The exact answer
+//! comes from the f64 triangle test only, so node boxes only ever need to be conservative.
 //!
 //! The build is deterministic: the same input gives the same tree whatever the thread count.
 
+use std::cmp::Ordering;
 use std::mem::MaybeUninit;
 use std::ops::ControlFlow;
 
 use glam::DVec3;
+use rayon::prelude::*;
 
-use super::build::{
-    build_tree2, collapse, f32_down, f32_up, BuildPrims, Node4, B, MAX_DEPTH,
-};
 pub use super::build::MAX_LEAF;
+use super::build::{build_tree2, collapse, f32_down, f32_up, Node4, PrimRef, B, MAX_DEPTH};
 use super::ray::{edges, is_degenerate_edges, moller_trumbore, Hit, Packet, Ray, BARY_EPS};
 use crate::geom::Aabb;
+use crate::mesh::weld::{fast_map, FastMap};
 
 /// Traversal stack size: at most 3 entries per 4-wide level.
 const STACK: usize = 3 * MAX_DEPTH + 4;
 
 /// Exit distances are multiplied by this (1 + 2γ₃, Ize, "Robust BVH Ray Traversal", 2013).
-const ROBUST_EXIT: f64 =
-    1.0 + 2.0 * (3.0 * f64::EPSILON * 0.5) / (1.0 - 3.0 * f64::EPSILON * 0.5);
+const ROBUST_EXIT: f64 = 1.0 + 2.0 * (3.0 * f64::EPSILON * 0.5) / (1.0 - 3.0 * f64::EPSILON * 0.5);
 
 /// A leaf's triangles, tested together.
 type Leaf = Packet<MAX_LEAF>;
+
+/// A leaf's triangles as indices into `Bvh::verts` (`[lane][corner]`; unused lanes use the
+/// NaN vertex 0).
+type Corners = [[u32; 3]; MAX_LEAF];
 
 /// Per-ray constants of the slab test.
 ///
@@ -61,16 +71,26 @@ impl RayData {
     /// `radius`: bound on the absolute value of every node box coordinate.
     #[inline(always)]
     fn new(ray: &Ray, radius: f64) -> RayData {
-        let inv = ray.inv_dir.to_array();
+        // (Written out rather than with `array::map`, which does not always inline.) `1/d`
+        // from `dir`, not the public `inv_dir`, so that a ray edited by hand stays consistent.
+        let d = ray.dir.to_array();
+        let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
         let o = ray.origin.to_array();
-        let neg = inv.map(|i| i.is_sign_negative());
-        let u = f32::EPSILON as f64 * 0.5;
+        let k = SLACK_ULPS * (f32::EPSILON as f64 * 0.5);
+        let slack = |a: usize| f32_up(k * (o[a].abs() + radius) * inv[a].abs());
+        let neg = [
+            inv[0].is_sign_negative(),
+            inv[1].is_sign_negative(),
+            inv[2].is_sign_negative(),
+        ];
+        let near = |a: usize| if neg[a] { a + 3 } else { a };
+        let far = |a: usize| if neg[a] { a } else { a + 3 };
         RayData {
-            o: o.map(|x| x as f32),
-            inv: inv.map(|x| x as f32),
-            slack: [0, 1, 2].map(|a| f32_up(SLACK_ULPS * u * (o[a].abs() + radius) * inv[a].abs())),
-            near: [0, 1, 2].map(|a| if neg[a] { a + 3 } else { a }),
-            far: [0, 1, 2].map(|a| if neg[a] { a } else { a + 3 }),
+            o: [o[0] as f32, o[1] as f32, o[2] as f32],
+            inv: [inv[0] as f32, inv[1] as f32, inv[2] as f32],
+            slack: [slack(0), slack(1), slack(2)],
+            near: [near(0), near(1), near(2)],
+            far: [far(0), far(1), far(2)],
             octant: neg[0] as usize | (neg[1] as usize) << 1 | (neg[2] as usize) << 2,
         }
     }
@@ -82,8 +102,8 @@ impl RayData {
         let mut tn = [t_min; 4];
         let mut tf = [t_max; 4];
         for a in 0..3 {
-            let near = &n.b[self.near[a] % 6];
-            let far = &n.b[self.far[a] % 6];
+            let near = &n.b[self.near[a]];
+            let far = &n.b[self.far[a]];
             for c in 0..4 {
                 let t0 = (near[c] - self.o[a]) * self.inv[a] - self.slack[a];
                 let t1 = (far[c] - self.o[a]) * self.inv[a] + self.slack[a];
@@ -109,13 +129,35 @@ struct RayF64 {
 
 impl RayF64 {
     fn new(ray: &Ray) -> RayF64 {
-        let inv = ray.inv_dir.to_array();
+        let inv = (DVec3::ONE / ray.dir).to_array();
         RayF64 {
             o: ray.origin.to_array(),
             inv,
             neg: inv.map(|i| i.is_sign_negative()),
         }
     }
+}
+
+/// `t_min < t_max` (false when either is NaN).
+#[inline(always)]
+fn interval_nonempty(t_min: f64, t_max: f64) -> bool {
+    t_min.partial_cmp(&t_max) == Some(Ordering::Less)
+}
+
+/// Hints `lines` cache lines from `p` into cache (no effect on program state).
+#[inline(always)]
+fn prefetch(p: *const u8, lines: usize) {
+    #[cfg(target_arch = "x86_64")]
+    for k in 0..lines {
+        // SAFETY: a prefetch never faults nor changes program state, whatever the address.
+        #[allow(unused_unsafe)]
+        unsafe {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * k) as *const i8);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (p, lines);
 }
 
 #[inline(always)]
@@ -159,7 +201,7 @@ impl<T: Copy> Stack<T> {
     #[inline(always)]
     fn new() -> Self {
         Stack {
-            items: [MaybeUninit::new(unsafe { std::mem::zeroed() }); STACK],
+            items: [MaybeUninit::uninit(); STACK],
             len: 0,
         }
     }
@@ -171,13 +213,6 @@ impl<T: Copy> Stack<T> {
         self.len += 1;
     }
 
-    /// Writes `x` on top, and keeps it only if `keep`.
-    #[inline(always)]
-    fn push_if(&mut self, x: T, keep: bool) {
-        self.items[self.len] = MaybeUninit::new(x);
-        self.len += keep as usize;
-    }
-
     #[inline(always)]
     fn pop(&mut self) -> Option<T> {
         if self.len == 0 {
@@ -187,6 +222,73 @@ impl<T: Copy> Stack<T> {
         // SAFETY: every slot below `len` was written by `push`.
         Some(unsafe { self.items[self.len].assume_init() })
     }
+}
+
+/// Queries in flight at once in [`Bvh::any_hit_batch`].
+const FLIGHTS: usize = 8;
+
+/// No node / end of traversal.
+const END: u32 = u32::MAX;
+
+/// One query of [`Bvh::any_hit_batch`] in flight: a traversal advanced one node per round, its
+/// next node and pending leaf packets prefetched while the other flights run.
+struct Flight {
+    r: RayData,
+    o: [f64; 3],
+    d: [f64; 3],
+    t_min: f64,
+    t_max: f64,
+    t0: f32,
+    t1: f32,
+    /// The next node to test, or `END`.
+    node: u32,
+    /// Leaf packets (of the last node tested) to test next.
+    pending: [u32; 4],
+    npending: usize,
+    stack: Stack<u32>,
+    query: usize,
+}
+
+/// Of the interior lanes `inner` (non-empty) of `n`, returns the nearest in the node's
+/// front-to-back order for `octant` and pushes the others, farthest first.
+#[inline(always)]
+fn descend(n: &Node4, inner: u32, octant: usize, stack: &mut Stack<u32>) -> u32 {
+    let c0 = inner.trailing_zeros() as usize;
+    let rest = inner & (inner - 1);
+    if rest == 0 {
+        return n.child[c0];
+    }
+    let rank = n.rank[octant] as u32;
+    let c1 = rest.trailing_zeros() as usize;
+    if rest & (rest - 1) == 0 {
+        let (r0, r1) = ((rank >> (2 * c0)) & 3, (rank >> (2 * c1)) & 3);
+        let (near, far) = if r0 < r1 { (c0, c1) } else { (c1, c0) };
+        stack.push(n.child[far]);
+        return n.child[near];
+    }
+    // Three or four: sort by rank, far to near.
+    let mut buf = [(0u32, 0u32); 4];
+    let mut m = 0;
+    let mut bits = inner;
+    while bits != 0 {
+        let c = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        buf[m] = ((rank >> (2 * c)) & 3, n.child[c]);
+        m += 1;
+    }
+    for i in 1..m {
+        let x = buf[i];
+        let mut j = i;
+        while j > 0 && buf[j - 1].0 < x.0 {
+            buf[j] = buf[j - 1];
+            j -= 1;
+        }
+        buf[j] = x;
+    }
+    for &(_, child) in &buf[..m - 1] {
+        stack.push(child);
+    }
+    buf[m - 1].1
 }
 
 /// Sorts up to four `(t, node)` pairs by decreasing `t` (stable for equal `t`).
@@ -207,8 +309,12 @@ fn sort_far_to_near(buf: &mut [(f32, u32); 4], m: usize) {
 #[derive(Clone, Debug)]
 pub struct Bvh {
     nodes: Vec<Node4>,
-    /// One packet per leaf; triangle slot `MAX_LEAF × packet + lane`.
-    leaves: Vec<Leaf>,
+    /// Per leaf (packet), its triangles' corners; triangle slot `MAX_LEAF × packet + lane`.
+    corners: Vec<Corners>,
+    /// The distinct vertices (by bit pattern) in order of first use by the leaves, after a
+    /// NaN vertex 0 for unused lanes. Indexing keeps the tree small (a third of the memory of
+    /// precomputed triangles), which matters more than the few subtractions it costs.
+    verts: Vec<[f64; 3]>,
     /// Triangle slot → index in the input slice (`u32::MAX` for unused lanes).
     prim_ids: Vec<u32>,
     /// Triangle slot → exact bounds grown by `inflate` (for `query_aabb` and ray candidates;
@@ -229,7 +335,8 @@ impl Default for Bvh {
     fn default() -> Bvh {
         Bvh {
             nodes: Vec::new(),
-            leaves: Vec::new(),
+            corners: Vec::new(),
+            verts: Vec::new(),
             prim_ids: Vec::new(),
             prim_bounds: Vec::new(),
             len: 0,
@@ -256,47 +363,61 @@ impl Bvh {
         assert!(triangles.len() < (1usize << 31), "bvh: too many triangles");
         let inflate = if inflate > 0.0 { inflate } else { 0.0 };
         let n = triangles.len();
-        let mut valid: Vec<u32> = Vec::with_capacity(n);
-        let mut prims = BuildPrims {
-            bounds: Vec::with_capacity(n),
-            centroid: Vec::with_capacity(n),
-        };
-        for (i, t) in triangles.iter().enumerate() {
-            let b = Aabb::from_points(t.iter());
+        // Non-degenerate triangles with their node-box bounds: the exact bounds grown by
+        // `inflate` and by the barycentric band (which widens a triangle by at most
+        // BARY_EPS × its extent).
+        let prim = |(i, t): (usize, &[DVec3; 3])| {
             let (e1, e2) = edges(t);
-            if !is_degenerate_edges(t[0], e1, e2) {
-                valid.push(i as u32);
+            if is_degenerate_edges(t[0], e1, e2) {
+                return None;
             }
-            // The barycentric band widens a triangle by at most BARY_EPS × its extent.
+            let b = Aabb::from_points(t.iter());
             let band = 2.0 * BARY_EPS * b.extent().max_element();
-            prims.bounds.push(B::from_aabb(&b.inflated(inflate + band)));
-            prims.centroid.push(b.center().to_array());
-        }
-        if valid.is_empty() {
+            Some(PrimRef {
+                b: B::from_aabb(&b.inflated(inflate + band)),
+                id: i as u32,
+            })
+        };
+        let refs: Vec<PrimRef> = if n >= 16384 {
+            triangles.par_iter().enumerate().filter_map(prim).collect()
+        } else {
+            triangles.iter().enumerate().filter_map(prim).collect()
+        };
+        if refs.is_empty() {
             return Bvh {
                 inflate,
                 input_len: n,
                 ..Default::default()
             };
         }
-        let len = valid.len();
-        let tree = build_tree2(&prims, valid);
+        let len = refs.len();
+        let tree = build_tree2(refs);
         let wide = collapse(&tree);
         let radius = tree
             .root_lo
             .iter()
             .chain(&tree.root_hi)
             .fold(0f64, |r, &x| r.max((x as f64).abs()));
-        let mut leaves = Vec::with_capacity(wide.leaves.len());
+        let mut corners = Vec::with_capacity(wide.leaves.len());
+        let mut verts: Vec<[f64; 3]> = vec![[f64::NAN; 3]];
+        let mut vert_ids: FastMap<(u64, u64, u64), u32> = fast_map(len);
         let mut prim_ids = Vec::with_capacity(MAX_LEAF * wide.leaves.len());
         let mut prim_bounds = Vec::with_capacity(MAX_LEAF * wide.leaves.len());
         for &(first, count) in &wide.leaves {
-            let mut packet = Leaf::EMPTY;
-            for lane in 0..MAX_LEAF {
+            let mut c = [[0u32; 3]; MAX_LEAF];
+            for (lane, corner) in c.iter_mut().enumerate() {
                 if lane < count as usize {
                     let i = tree.order[first as usize + lane];
                     let t = &triangles[i as usize];
-                    packet.set(lane, t);
+                    for (k, p) in t.iter().enumerate() {
+                        let key = (p.x.to_bits(), p.y.to_bits(), p.z.to_bits());
+                        let next = verts.len() as u32;
+                        let v = *vert_ids.entry(key).or_insert(next);
+                        if v == next {
+                            verts.push(p.to_array());
+                        }
+                        corner[k] = v;
+                    }
                     prim_ids.push(i);
                     prim_bounds.push(Aabb::from_points(t.iter()).inflated(inflate));
                 } else {
@@ -304,11 +425,12 @@ impl Bvh {
                     prim_bounds.push(Aabb::EMPTY);
                 }
             }
-            leaves.push(packet);
+            corners.push(c);
         }
         Bvh {
             nodes: wide.nodes,
-            leaves,
+            corners,
+            verts,
             prim_ids,
             prim_bounds,
             len,
@@ -318,6 +440,25 @@ impl Bvh {
             input_len: n,
             depth: wide.depth,
         }
+    }
+
+    /// Leaf `i` in the form the triangle test takes: `(v0, v1 − v0, v2 − v0)` per lane, the
+    /// very operations `intersect_triangle` does (so results are bit-identical).
+    #[inline(always)]
+    fn packet(&self, i: usize) -> Leaf {
+        let c = &self.corners[i];
+        let mut p = Leaf::EMPTY;
+        for (lane, corner) in c.iter().enumerate() {
+            let a = self.verts[corner[0] as usize];
+            let b = self.verts[corner[1] as usize];
+            let d = self.verts[corner[2] as usize];
+            for k in 0..3 {
+                p.v0[k][lane] = a[k];
+                p.e1[k][lane] = b[k] - a[k];
+                p.e2[k][lane] = d[k] - a[k];
+            }
+        }
+        p
     }
 
     /// Number of triangles in the tree (non-degenerate input triangles).
@@ -373,7 +514,7 @@ impl Bvh {
         self.any_hit_core(ray, t_min, t_max, skip, &mut unused)
     }
 
-    /// `counters`: nodes visited, triangles tested.
+    /// `counters`: nodes visited, leaf packets tested.
     #[inline(always)]
     fn any_hit_core(
         &self,
@@ -383,7 +524,7 @@ impl Bvh {
         skip: impl Fn(u32) -> bool,
         counters: &mut [usize; 2],
     ) -> bool {
-        if self.nodes.is_empty() || !ray.is_finite() || !(t_min < t_max) {
+        if self.nodes.is_empty() || !ray.is_finite() || !interval_nonempty(t_min, t_max) {
             return false;
         }
         let r = RayData::new(ray, self.radius);
@@ -401,7 +542,7 @@ impl Bvh {
                 leaves &= leaves - 1;
                 let packet = n.child[c] as usize;
                 counters[1] += 1;
-                let mut hits = moller_trumbore(&o, &d, &self.leaves[packet], t_min, t_max).mask;
+                let mut hits = moller_trumbore(&o, &d, &self.packet(packet), t_min, t_max).mask;
                 while hits != 0 {
                     let l = hits.trailing_zeros() as usize;
                     hits &= hits - 1;
@@ -418,27 +559,162 @@ impl Bvh {
                 }
                 continue;
             }
-            // Front-to-back by the splits the lanes came from: push the far ones, go to the
-            // nearest.
-            let order = n.order[r.octant] as u32;
-            let mut next = u32::MAX;
-            for pos in (0..4).rev() {
-                let c = ((order >> (2 * pos)) & 3) as usize;
-                if inner & (1 << c) != 0 {
-                    if next != u32::MAX {
-                        stack.push(next);
+            node = descend(n, inner, r.octant, &mut stack);
+        }
+    }
+
+    /// [`Bvh::any_hit`] for many queries `(ray, t_min, t_max)` at once: `hits[i]` is the
+    /// answer for `queries[i]` (exactly what `any_hit` returns). Several traversals are
+    /// interleaved on the calling thread, each prefetching the memory its next step needs
+    /// while the others run, which hides most cache misses on incoherent rays.
+    ///
+    /// Panics if the slices differ in length.
+    pub fn any_hit_batch(&self, queries: &[(Ray, f64, f64)], hits: &mut [bool]) {
+        self.any_hit_batch_filtered(queries, hits, |_, _| false)
+    }
+
+    /// [`Bvh::any_hit_batch`] with a filter: `skip(i, prim)` ignores triangle `prim` (input
+    /// index) for query `i`; it is only called for triangles the ray actually hits.
+    pub fn any_hit_batch_filtered(
+        &self,
+        queries: &[(Ray, f64, f64)],
+        hits: &mut [bool],
+        skip: impl Fn(usize, u32) -> bool,
+    ) {
+        assert_eq!(queries.len(), hits.len(), "any_hit_batch: lengths differ");
+        let mut flights: Vec<Flight> = Vec::with_capacity(FLIGHTS);
+        let mut next = 0;
+        // Starts the next non-trivial query in `f` (answering trivial ones on the way).
+        let launch = |f: &mut Flight, next: &mut usize, hits: &mut [bool]| -> bool {
+            while *next < queries.len() {
+                let q = *next;
+                *next += 1;
+                let (ray, t_min, t_max) = queries[q];
+                if self.nodes.is_empty() || !ray.is_finite() || !interval_nonempty(t_min, t_max) {
+                    hits[q] = false;
+                    continue;
+                }
+                f.r = RayData::new(&ray, self.radius);
+                f.o = ray.origin.to_array();
+                f.d = ray.dir.to_array();
+                f.t_min = t_min;
+                f.t_max = t_max;
+                f.t0 = f32_down(t_min);
+                f.t1 = f32_up(t_max);
+                f.node = 0;
+                f.npending = 0;
+                f.stack.len = 0;
+                f.query = q;
+                return true;
+            }
+            false
+        };
+        let idle = || Flight {
+            r: RayData::new(&Ray::new(DVec3::ZERO, DVec3::ONE), 0.0),
+            o: [0.0; 3],
+            d: [0.0; 3],
+            t_min: 0.0,
+            t_max: 0.0,
+            t0: 0.0,
+            t1: 0.0,
+            node: END,
+            pending: [0; 4],
+            npending: 0,
+            stack: Stack::new(),
+            query: 0,
+        };
+        for _ in 0..FLIGHTS {
+            let mut f = idle();
+            if !launch(&mut f, &mut next, hits) {
+                break;
+            }
+            flights.push(f);
+        }
+        while !flights.is_empty() {
+            let mut k = 0;
+            while k < flights.len() {
+                match self.step(&mut flights[k], &skip) {
+                    Some(hit) => {
+                        hits[flights[k].query] = hit;
+                        if launch(&mut flights[k], &mut next, hits) {
+                            k += 1;
+                        } else {
+                            flights.swap_remove(k);
+                        }
                     }
-                    next = n.child[c];
+                    None => k += 1,
                 }
             }
-            node = next;
+        }
+    }
+
+    /// One round of a flight: tests the pending packets, then the next node; prefetches what
+    /// the following round needs. `Some(answer)` when the traversal is over.
+    #[inline(always)]
+    fn step(&self, f: &mut Flight, skip: &impl Fn(usize, u32) -> bool) -> Option<bool> {
+        for j in 0..f.npending {
+            let packet = f.pending[j] as usize;
+            let mut h = moller_trumbore(&f.o, &f.d, &self.packet(packet), f.t_min, f.t_max).mask;
+            while h != 0 {
+                let l = h.trailing_zeros() as usize;
+                h &= h - 1;
+                if !skip(f.query, self.prim_ids[MAX_LEAF * packet + l]) {
+                    return Some(true);
+                }
+            }
+        }
+        f.npending = 0;
+        if f.node == END {
+            return Some(false);
+        }
+        let n = &self.nodes[f.node as usize];
+        let (mask, _) = f.r.lanes(n, f.t0, f.t1);
+        let mut leaves = mask & n.leaf as u32;
+        while leaves != 0 {
+            let c = leaves.trailing_zeros() as usize;
+            leaves &= leaves - 1;
+            if n.count[c] != 0 {
+                f.pending[f.npending] = n.child[c];
+                f.npending += 1;
+                self.prefetch_leaf(n.child[c]);
+            }
+        }
+        let inner = mask & !(n.leaf as u32);
+        let mut next = END;
+        if inner != 0 {
+            next = descend(n, inner, f.r.octant, &mut f.stack);
+        } else if let Some(x) = f.stack.pop() {
+            next = x;
+        }
+        f.node = next;
+        if next != END {
+            self.prefetch_node(next);
+        } else if f.npending == 0 {
+            return Some(false);
+        }
+        None
+    }
+
+    /// Hints node `i` into cache.
+    #[inline(always)]
+    fn prefetch_node(&self, i: u32) {
+        prefetch(self.nodes.as_ptr().wrapping_add(i as usize) as *const u8, 2);
+    }
+
+    /// Hints the vertices of leaf `i` into cache (reading its corners).
+    #[inline(always)]
+    fn prefetch_leaf(&self, i: u32) {
+        for lane in &self.corners[i as usize] {
+            for &v in lane {
+                prefetch(self.verts.as_ptr().wrapping_add(v as usize) as *const u8, 1);
+            }
         }
     }
 
     /// The nearest hit with `t_min < t < t_max`. Among hits at exactly the same `t` the one
     /// returned is the first found in traversal order.
     pub fn closest_hit(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
-        if self.nodes.is_empty() || !ray.is_finite() || !(t_min < t_max) {
+        if self.nodes.is_empty() || !ray.is_finite() || !interval_nonempty(t_min, t_max) {
             return None;
         }
         let r = RayData::new(ray, self.radius);
@@ -460,7 +736,7 @@ impl Bvh {
                     continue;
                 }
                 let packet = n.child[c] as usize;
-                let h = moller_trumbore(&o, &d, &self.leaves[packet], t_min, t_max);
+                let h = moller_trumbore(&o, &d, &self.packet(packet), t_min, t_max);
                 let mut hits = h.mask;
                 while hits != 0 {
                     let l = hits.trailing_zeros() as usize;
@@ -550,7 +826,13 @@ impl Bvh {
         t_max: f64,
         mut f: impl FnMut(u32) -> ControlFlow<()>,
     ) -> bool {
-        if self.nodes.is_empty() || !ray.is_finite() || !(t_min <= t_max) {
+        if self.nodes.is_empty()
+            || !ray.is_finite()
+            || !matches!(
+                t_min.partial_cmp(&t_max),
+                Some(Ordering::Less | Ordering::Equal)
+            )
+        {
             return false;
         }
         let r = RayData::new(ray, self.radius);
@@ -598,25 +880,43 @@ impl Bvh {
         }
     }
 
-    #[doc(hidden)]
-    pub fn debug_leaf_histogram(&self) -> [usize; 9] {
-        let mut h = [0; 9];
-        for n in &self.nodes {
-            for c in 0..4 {
-                if n.leaf & (1 << c) != 0 {
-                    h[n.count[c] as usize] += 1;
-                }
-            }
-        }
-        h
-    }
-
-    #[doc(hidden)]
-    /// (hit, nodes visited, triangles tested) of an any-hit query (for tuning).
-    pub fn debug_stats(&self, ray: &Ray, t_min: f64, t_max: f64) -> (bool, usize, usize) {
+    /// [`Bvh::any_hit`] that also counts the nodes visited and the leaf packets tested:
+    /// `(hit, nodes, packets)` (for benchmarks and tuning).
+    pub fn any_hit_stats(&self, ray: &Ray, t_min: f64, t_max: f64) -> (bool, usize, usize) {
         let mut counters = [0usize; 2];
         let hit = self.any_hit_core(ray, t_min, t_max, |_| false, &mut counters);
         (hit, counters[0], counters[1])
+    }
+}
+
+impl Bvh {
+    /// Calls `f` with the input index of every triangle whose box (grown by `inflate`)
+    /// `overlaps` accepts, descending only into nodes whose boxes it accepts: a query for
+    /// any convex region (e.g. a swath plane thickened by ε) given a conservative box test.
+    pub fn query_where(&self, overlaps: impl Fn(&Aabb) -> bool, mut f: impl FnMut(u32)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = Stack::<u32>::new();
+        stack.push(0);
+        while let Some(node) = stack.pop() {
+            let n = &self.nodes[node as usize];
+            for c in 0..4 {
+                if !overlaps(&n.lane_box(c)) {
+                    continue;
+                }
+                if n.leaf & (1 << c) != 0 {
+                    let first = MAX_LEAF * n.child[c] as usize;
+                    for s in first..first + n.count[c] as usize {
+                        if overlaps(&self.prim_bounds[s]) {
+                            f(self.prim_ids[s]);
+                        }
+                    }
+                } else {
+                    stack.push(n.child[c]);
+                }
+            }
+        }
     }
 }
 
@@ -655,7 +955,7 @@ mod tests {
         let mut best: Option<(f64, u32)> = None;
         for (i, t) in tris.iter().enumerate() {
             if let Some((th, _, _)) = intersect_triangle(ray, t, t0, t1) {
-                if best.map_or(true, |(b, _)| th < b) {
+                if best.is_none() || th < best.unwrap().0 {
                     best = Some((th, i as u32));
                 }
             }
@@ -667,7 +967,11 @@ mod tests {
         // Every non-degenerate triangle exactly once; each inside its leaf's box; every
         // child box inside its parent's.
         let mut seen = vec![false; tris.len()];
-        let mut stack = vec![(0u32, 1u32, Aabb::from_points(&[DVec3::splat(-1e300), DVec3::splat(1e300)]))];
+        let mut stack = vec![(
+            0u32,
+            1u32,
+            Aabb::from_points(&[DVec3::splat(-1e300), DVec3::splat(1e300)]),
+        )];
         let mut max_depth = 0;
         let mut slots = 0;
         while let Some((node, d, parent)) = stack.pop() {
@@ -705,6 +1009,12 @@ mod tests {
     }
 
     #[test]
+    fn bvh_is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<Bvh>();
+    }
+
+    #[test]
     fn structure_and_determinism() {
         let mut rng = Rng(12345);
         let tris = random_tris(&mut rng, 20_000, 0.3);
@@ -718,8 +1028,9 @@ mod tests {
         let b = pool.install(|| Bvh::build(&tris));
         assert_eq!(a.nodes, b.nodes);
         assert_eq!(a.prim_ids, b.prim_ids);
-        // (Bit patterns: unused lanes hold NaN.)
-        assert_eq!(format!("{:?}", a.leaves), format!("{:?}", b.leaves));
+        assert_eq!(a.corners, b.corners);
+        // (Bit patterns: vertex 0 is NaN.)
+        assert_eq!(format!("{:?}", a.verts), format!("{:?}", b.verts));
     }
 
     #[test]
@@ -912,6 +1223,11 @@ mod tests {
                 let mut got = Vec::new();
                 bvh.query_aabb(&q, |p| got.push(p));
                 got.sort_unstable();
+                // `query_where` with the same box test finds the same triangles.
+                let mut got_where = Vec::new();
+                bvh.query_where(|b| overlaps(b, &q), |p| got_where.push(p));
+                got_where.sort_unstable();
+                assert_eq!(got_where, got);
                 let want: Vec<u32> = (0..tris.len() as u32)
                     .filter(|&i| {
                         let t = &tris[i as usize];
@@ -997,6 +1313,52 @@ mod tests {
         })
     }
 
+    /// Checks every query of the BVH against brute force over `tris` for `rays`.
+    fn check_against_brute_force(
+        tris: &[[DVec3; 3]],
+        rays: &[Ray],
+        t0: f64,
+        t1: f64,
+        inflate: f64,
+    ) -> Result<(), TestCaseError> {
+        let bvh = Bvh::build_inflated(tris, inflate);
+        let mut queries = Vec::new();
+        let mut expected = Vec::new();
+        for r in rays {
+            let brute = brute_closest(tris, r, t0, t1);
+            let h = bvh.closest_hit(r, t0, t1);
+            prop_assert_eq!(h.map(|h| h.t), brute.map(|b| b.0));
+            if let Some(h) = h {
+                let (t, u, v) = intersect_triangle(r, &tris[h.prim as usize], t0, t1).unwrap();
+                prop_assert_eq!((t, u, v), (h.t, h.u, h.v));
+            }
+            prop_assert_eq!(bvh.any_hit(r, t0, t1), brute.is_some());
+            prop_assert_eq!(bvh.any_hit_stats(r, t0, t1).0, brute.is_some());
+            queries.push((*r, t0, t1));
+            expected.push(brute.is_some());
+            // Filtering out the closest hit's triangle: any other hit?
+            if let Some((_, p)) = brute {
+                let other = tris
+                    .iter()
+                    .enumerate()
+                    .any(|(i, t)| i as u32 != p && intersect_triangle(r, t, t0, t1).is_some());
+                prop_assert_eq!(bvh.any_hit_filtered(r, t0, t1, |q| q == p), other);
+            }
+        }
+        // Batched queries, with a few trivial ones mixed in.
+        queries.push((Ray::new(DVec3::ZERO, DVec3::X), 1.0, 1.0));
+        expected.push(false);
+        queries.push((Ray::new(DVec3::splat(f64::NAN), DVec3::X), 0.0, 1.0));
+        expected.push(false);
+        let mut got = vec![true; queries.len()];
+        bvh.any_hit_batch(&queries, &mut got);
+        prop_assert_eq!(&got, &expected);
+        // Batched with a filter skipping every triangle: nothing is hit.
+        bvh.any_hit_batch_filtered(&queries, &mut got, |_, _| true);
+        prop_assert!(got.iter().all(|&g| !g));
+        Ok(())
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
         #[test]
@@ -1007,24 +1369,35 @@ mod tests {
             t1 in prop::sample::select(vec![1.0, 5.0, f64::INFINITY]),
             inflate in prop::sample::select(vec![0.0, 0.1]),
         ) {
-            let bvh = Bvh::build_inflated(&tris, inflate);
-            for r in &rays {
-                let brute = brute_closest(&tris, r, t0, t1);
-                let h = bvh.closest_hit(r, t0, t1);
-                prop_assert_eq!(h.map(|h| h.t), brute.map(|b| b.0));
-                if let Some(h) = h {
-                    let (t, u, v) = intersect_triangle(r, &tris[h.prim as usize], t0, t1).unwrap();
-                    prop_assert_eq!((t, u, v), (h.t, h.u, h.v));
-                }
-                prop_assert_eq!(bvh.any_hit(r, t0, t1), brute.is_some());
-                // Filtering out the closest hit's triangle: any other hit?
-                if let Some((_, p)) = brute {
-                    let other = tris.iter().enumerate().any(|(i, t)| {
-                        i as u32 != p && intersect_triangle(r, t, t0, t1).is_some()
-                    });
-                    prop_assert_eq!(bvh.any_hit_filtered(r, t0, t1, |q| q == p), other);
-                }
-            }
+            check_against_brute_force(&tris, &rays, t0, t1, inflate)?;
+        }
+
+        /// Far from the origin, small triangles (below f32 resolution there) and rays with
+        /// tiny direction components (1/d beyond f32 range): the f32 box tests must stay
+        /// conservative.
+        #[test]
+        fn matches_brute_force_far_and_tiny(
+            tris in arb_tris(),
+            rays in prop::collection::vec(arb_ray(), 1..40),
+            offset in prop::sample::select(vec![1e5, -3e7]),
+            scale in prop::sample::select(vec![1e-3, 1e-6]),
+            tiny in prop::sample::select(vec![1e-30, 1e-45, 1e-300]),
+        ) {
+            let o = DVec3::new(offset, -0.5 * offset, 0.25 * offset);
+            let tris: Vec<[DVec3; 3]> =
+                tris.iter().map(|t| t.map(|p| o + p * scale)).collect();
+            let rays: Vec<Ray> = rays
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    let mut d = r.dir;
+                    if i % 3 == 0 {
+                        d.y = tiny;
+                    }
+                    Ray::new(o + r.origin * scale, d)
+                })
+                .collect();
+            check_against_brute_force(&tris, &rays, 0.0, f64::INFINITY, 0.0)?;
         }
     }
 }

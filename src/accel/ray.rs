@@ -7,7 +7,8 @@ use glam::DVec3;
 pub struct Ray {
     pub origin: DVec3,
     pub dir: DVec3,
-    /// `1 / dir` per component (±∞ for zero components).
+    /// `1 / dir` per component (±∞ for zero components), for callers' slab tests. (The BVH
+    /// derives it from `dir` itself.)
     pub inv_dir: DVec3,
 }
 
@@ -55,7 +56,7 @@ pub const BARY_EPS: f64 = 1e-9;
 /// parallel to within rounding: `|e1 × e2| ≤ DEGENERATE_SIN · |e1| · |e2|`.
 pub const DEGENERATE_SIN: f64 = 4.0 * f64::EPSILON;
 
-/// `e1 = v1 − v0`, `e2 = v2 − v0` (the precomputed form the BVH stores).
+/// `e1 = v1 − v0`, `e2 = v2 − v0` (the form the triangle test takes).
 #[inline]
 pub(crate) fn edges(tri: &[DVec3; 3]) -> (DVec3, DVec3) {
     (tri[1] - tri[0], tri[2] - tri[0])
@@ -69,7 +70,8 @@ pub(crate) fn is_degenerate_edges(v0: DVec3, e1: DVec3, e2: DVec3) -> bool {
     }
     let c = e1.cross(e2).length_squared();
     let s = DEGENERATE_SIN * DEGENERATE_SIN * e1.length_squared() * e2.length_squared();
-    !(c > s)
+    // Not `c > s` (NaN counts as degenerate).
+    c.partial_cmp(&s) != Some(std::cmp::Ordering::Greater)
 }
 
 /// The triangle is degenerate (never hit): not finite, or collinear to within rounding.

@@ -264,6 +264,82 @@ mod tests {
         assert!(!m.closed[2] && !m.flip[2]);
     }
 
+    /// A glTF with one cube mesh placed twice: as is, and mirrored (scale −1 in x), which
+    /// inverts its winding in world space.
+    fn mirrored_cubes_gltf() -> String {
+        use base64::Engine;
+        let (p, t) = cube(DVec3::ZERO, 1.0);
+        let mut bytes: Vec<u8> = Vec::new();
+        for v in &p {
+            for c in v.to_array() {
+                bytes.extend_from_slice(&(c as f32).to_le_bytes());
+            }
+        }
+        let pos_len = bytes.len();
+        for tri in &t {
+            for &i in tri {
+                bytes.extend_from_slice(&(i as u16).to_le_bytes());
+            }
+        }
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&bytes)
+        );
+        serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0, 1]}],
+            "nodes": [
+                {"mesh": 0, "name": "plain"},
+                {"mesh": 0, "name": "mirrored", "scale": [-1.0, 1.0, 1.0],
+                 "translation": [5.0, 0.0, 0.0]}
+            ],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+            "buffers": [{"byteLength": bytes.len(), "uri": uri}],
+            "bufferViews": [
+                {"buffer": 0, "byteOffset": 0, "byteLength": pos_len},
+                {"buffer": 0, "byteOffset": pos_len, "byteLength": bytes.len() - pos_len}
+            ],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3",
+                 "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]},
+                {"bufferView": 1, "componentType": 5123, "count": 36, "type": "SCALAR"}
+            ]
+        })
+        .to_string()
+    }
+
+    #[test]
+    fn prepare_flips_mirrored_instance_and_is_deterministic() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cubes.gltf");
+        std::fs::write(&path, mirrored_cubes_gltf()).unwrap();
+        let scene = crate::scene::load(&path).unwrap();
+        assert_eq!(scene.instances.len(), 2);
+        let prepared = prepare(&scene, 0.0);
+        assert_eq!(prepared.instances.len(), 2);
+        for (inst, m) in scene.instances.iter().zip(&prepared.instances) {
+            let mirrored = inst.world.determinant() < 0.0;
+            assert!(m.flip.iter().all(|&f| f == mirrored), "{}", inst.node_name);
+            assert!(m.closed.iter().all(|&c| c));
+            // Normals point out of the cube, whichever way it was wound.
+            let centre = m.weld.positions.iter().copied().sum::<DVec3>() / 8.0;
+            for f in 0..m.triangles.len() {
+                let [a, b, c] = m.face_positions(f);
+                assert!(m.face_normals[f].dot((a + b + c) / 3.0 - centre) > 0.0);
+            }
+        }
+        assert_eq!(prepared.summary.instances, 2);
+        assert_eq!(prepared.summary.closed_components, 2);
+        assert_eq!(prepared.summary.welded_vertices, 16);
+        // Same result with one thread.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        assert_eq!(pool.install(|| prepare(&scene, 0.0)), prepared);
+    }
+
     #[test]
     fn summary_add_assign_and_serialize() {
         let mut a = TopologySummary {

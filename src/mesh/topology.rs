@@ -82,8 +82,9 @@ pub fn is_zero_area(a: DVec3, b: DVec3, c: DVec3, length_tolerance: f64) -> bool
     let e2 = c - a;
     let cross = e1.cross(e2).length();
     let relative = 1e-12 * (e1.length() * e2.length());
-    // `!(x > y)` so that NaN areas count as zero.
-    !(cross > (length_tolerance * length_tolerance).max(relative))
+    // Not `x > y`, so that NaN areas count as zero.
+    cross.partial_cmp(&(length_tolerance * length_tolerance).max(relative))
+        != Some(std::cmp::Ordering::Greater)
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {

@@ -145,7 +145,7 @@ pub fn weld(positions: &[DVec3], tolerance: f64) -> Weld {
         map.push(id);
     }
     drop(exact);
-    if !(tolerance > 0.0) || unique.len() <= 1 {
+    if tolerance.is_nan() || tolerance <= 0.0 || unique.len() <= 1 {
         return Weld {
             map,
             positions: unique,

@@ -71,6 +71,8 @@ pub struct Report {
     pub output_vertices: usize,
     pub shadow_rays: u64,
     pub topology: TopologySummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub analytic: Option<crate::shade::AnalyticStats>,
     pub write: WriteStats,
     pub timings: Timings,
     pub warnings: Vec<String>,
@@ -107,6 +109,14 @@ impl fmt::Display for Report {
             "  occluders    {} instances, {} triangles; {} shadow rays",
             self.occluder_instances, self.occluder_triangles, self.shadow_rays
         )?;
+        if let Some(a) = &self.analytic {
+            let v = &a.visibility;
+            writeln!(
+                f,
+                "  analytic     {} silhouette edges, {} ESLs ({} degenerate), {} swaths, {} segments, {} faces split ({} failed)",
+                v.silhouette_edges, v.esls, v.degenerate_esls, v.swaths, v.discontinuity_segments, a.faces_split, a.faces_refacet_failed
+            )?;
+        }
         let t = &self.timings;
         writeln!(
             f,

@@ -4,6 +4,7 @@
 
 pub mod sampler;
 pub mod subdivide;
+pub mod truth;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -64,7 +65,10 @@ pub fn vertex_normals(mesh: &InstanceMesh, one_sided: bool) -> VertexNormals {
 }
 
 /// The output vertices of a receiving instance: the input's, or a uniform subdivision.
-pub fn output_geometry(instance: &Instance, opts: &SampledOptions) -> (BakedGeometry, Vec<VertexRecipe>) {
+pub fn output_geometry(
+    instance: &Instance,
+    opts: &SampledOptions,
+) -> (BakedGeometry, Vec<VertexRecipe>) {
     if opts.subdivide == 0 {
         let n = instance.positions.len();
         (

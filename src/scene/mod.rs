@@ -5,6 +5,7 @@
 
 mod accessor;
 mod file;
+mod ground;
 mod json;
 mod lights;
 mod load;
@@ -19,6 +20,7 @@ use crate::geom::Aabb;
 
 pub use accessor::{read_accessor, read_indices, AccessorData, MAX_UNBACKED_VALUES};
 pub use file::{uri_file_path, GltfFile};
+pub use ground::{with_ground_plane, GROUND_NAME};
 pub use load::{load, load_file};
 
 /// A bad input: the file, the element (node / mesh / accessor / light … with index and name)

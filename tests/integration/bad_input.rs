@@ -348,7 +348,7 @@ fn bad_options() {
     for args in [
         vec!["--sun", "0,0,0"],
         vec!["--sun", "1,2"],
-        vec!["--method", "analytic"],
+        vec!["--method", "exact"],
         vec!["--subdivide", "99"],
     ] {
         let mut all = vec!["bake", s(&input), "-o", s(&output)];

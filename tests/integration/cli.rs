@@ -43,18 +43,34 @@ fn bake_reports_and_json() {
 }
 
 #[test]
-fn analytic_says_it_is_not_available_yet() {
+fn analytic_bake_reports_the_table_1_columns() {
     let dir = tempdir();
-    let out = epsbake(&[
+    let out = dir.path().join("o.glb");
+    let o = epsbake_ok(&[
         "bake",
         s(&fixture("box_on_plane.glb")),
         "-o",
-        s(&dir.path().join("o.glb")),
+        s(&out),
         "--method",
         "analytic",
+        "--json",
     ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not available yet"));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["method"], "analytic");
+    let v = &report["analytic"]["visibility"];
+    for key in [
+        "silhouette_edges",
+        "esls",
+        "degenerate_esls",
+        "swaths",
+        "discontinuity_segments",
+    ] {
+        assert!(v[key].as_u64().unwrap() > 0, "{key}: {v}");
+    }
+    assert!(report["analytic"]["faces_split"].as_u64().unwrap() > 0);
+    assert_eq!(report["analytic"]["faces_refacet_failed"], 0);
+    let r = validate(&[&out]);
+    assert_eq!(r[0].errors, 0, "{:?}", r[0].messages);
 }
 
 #[test]

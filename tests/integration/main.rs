@@ -1,5 +1,6 @@
 //! One integration binary, grouped by feature (ripgrep's layout).
 
+mod analytic;
 mod bad_input;
 mod cli;
 mod determinism;

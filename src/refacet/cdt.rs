@@ -1,0 +1,125 @@
+//! The spade step: insert every node, constrain the boundary polygon and the chain edges with
+//! `try_add_constraint` (the arrangement guarantees they do not cross), keep the triangles
+//! inside the polygon.
+
+use spade::handles::{FixedDirectedEdgeHandle, FixedVertexHandle};
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+use super::arrange::Planar;
+use super::predicates::orient2d;
+use super::{RefacetError, RefacetStats};
+
+type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+
+fn edge_vertices(cdt: &Cdt, e: FixedDirectedEdgeHandle) -> [u32; 2] {
+    let e = cdt.directed_edge(e);
+    let (a, b) = (e.from().fix().index() as u32, e.to().fix().index() as u32);
+    if a < b {
+        [a, b]
+    } else {
+        [b, a]
+    }
+}
+
+/// Triangles (counter-clockwise, sorted, smallest index first) and constrained edges with
+/// their tags (sorted), in the numbering of `planar.nodes`.
+#[allow(clippy::type_complexity)]
+pub(super) fn triangulate(
+    planar: &Planar,
+    stats: &mut RefacetStats,
+) -> Result<(Vec<[u32; 3]>, Vec<([u32; 2], u32)>), RefacetError> {
+    let mut cdt = Cdt::new();
+    for (i, n) in planar.nodes.iter().enumerate() {
+        let h = cdt
+            .insert(Point2::new(n.p.x, n.p.y))
+            .map_err(|e| RefacetError::Insertion(format!("{e:?} at ({}, {})", n.p.x, n.p.y)))?;
+        if h.index() != i {
+            return Err(RefacetError::Internal(format!(
+                "point {i} at ({}, {}) coincides with point {}",
+                n.p.x,
+                n.p.y,
+                h.index()
+            )));
+        }
+    }
+    let v = FixedVertexHandle::from_index;
+
+    let mut walls = Vec::new();
+    let np = planar.polygon.len();
+    for i in 0..np {
+        let (a, b) = (planar.polygon[i], planar.polygon[(i + 1) % np]);
+        let added = cdt.try_add_constraint(v(a as usize), v(b as usize));
+        if added.is_empty() {
+            stats.constraints_refused += 1;
+        }
+        walls.extend(added);
+    }
+
+    let mut constrained = Vec::new();
+    for ([a, b], tags) in &planar.constraints {
+        let added = cdt.try_add_constraint(v(*a as usize), v(*b as usize));
+        if added.is_empty() {
+            stats.constraints_refused += 1;
+        }
+        for e in added {
+            let ends = edge_vertices(&cdt, e);
+            constrained.extend(tags.iter().map(|&t| (ends, t)));
+        }
+    }
+    constrained.sort_unstable();
+    constrained.dedup();
+
+    // Flood fill from the face left of the first boundary edge, not crossing the polygon.
+    let mut wall = vec![false; cdt.num_undirected_edges()];
+    for e in &walls {
+        wall[e.as_undirected().index()] = true;
+    }
+    let seed = cdt
+        .get_edge_from_neighbors(v(planar.polygon[0] as usize), v(planar.polygon[1] as usize))
+        .and_then(|e| e.face().as_inner())
+        .ok_or_else(|| RefacetError::Internal("no triangle inside the first boundary edge".into()))?
+        .fix();
+    let mut inside = vec![false; cdt.num_all_faces()];
+    inside[seed.index()] = true;
+    let mut stack = vec![seed];
+    while let Some(f) = stack.pop() {
+        for e in cdt.face(f).adjacent_edges() {
+            if wall[e.as_undirected().fix().index()] {
+                continue;
+            }
+            let Some(nb) = e.rev().face().as_inner() else {
+                return Err(RefacetError::Internal(
+                    "the boundary polygon is not closed in the triangulation".into(),
+                ));
+            };
+            let nb = nb.fix();
+            if !inside[nb.index()] {
+                inside[nb.index()] = true;
+                stack.push(nb);
+            }
+        }
+    }
+
+    let mut triangles = Vec::new();
+    for f in cdt.inner_faces() {
+        if !inside[f.fix().index()] {
+            continue;
+        }
+        let vs = f.vertices();
+        let p = vs.map(|h| {
+            let q = h.position();
+            glam::DVec2::new(q.x, q.y)
+        });
+        if !(orient2d(p[0], p[1], p[2]) > 0.0) {
+            return Err(RefacetError::Internal(format!(
+                "triangle {:?} is not strictly counter-clockwise",
+                vs.map(|h| h.fix().index())
+            )));
+        }
+        let t = vs.map(|h| h.fix().index() as u32);
+        let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        triangles.push([t[m], t[(m + 1) % 3], t[(m + 2) % 3]]);
+    }
+    triangles.sort_unstable();
+    Ok((triangles, constrained))
+}

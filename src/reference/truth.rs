@@ -1,0 +1,146 @@
+//! Measuring a bake against the ground truth: random points on the baked receivers, the
+//! baked value interpolated there, and the sampled visibility computed independently.
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::{ReceiverPoint, Sampler};
+use crate::accel::Bvh;
+use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
+use crate::geom::rng::SplitMix64;
+use crate::geom::Tolerance;
+use crate::scene::{Light, Scene};
+
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct ErrorReport {
+    pub points: usize,
+    pub mean_abs_error: f64,
+    pub p95_abs_error: f64,
+    pub max_abs_error: f64,
+    /// Hard lights: points whose baked value is on the wrong side of ½, among points with
+    /// no boundary within `guard` (so the answer there is unambiguous).
+    pub misclassified_far: usize,
+    pub far_points: usize,
+    /// Fraction of points (by area) whose baked value is on the wrong side of ½.
+    pub misclassified_area: f64,
+}
+
+/// Compares `baked` with the truth at `n` points drawn by area over the baked triangles
+/// (seed fixed), for light `light` (index into `lights`). `guard` is the distance within
+/// which a point is "near a boundary" (probed on a circle in the triangle's plane).
+#[allow(clippy::too_many_arguments)]
+pub fn compare(
+    scene: &Scene,
+    baked: &[BakedPrimitive],
+    lights: &[Light],
+    light: usize,
+    occluders: &Bvh,
+    tolerance: &Tolerance,
+    samples: u32,
+    n: usize,
+    guard: f64,
+    seed: u64,
+) -> ErrorReport {
+    // Every baked triangle with its world corners and corner values.
+    let mut tris: Vec<([DVec3; 3], [f64; 3], f64)> = Vec::new();
+    let mut total_area = 0.0;
+    for b in baked {
+        let inst = &scene.instances[b.instance];
+        let recipes: Vec<VertexRecipe>;
+        let (verts, triangles): (&[VertexRecipe], &[[u32; 3]]) = match &b.geometry {
+            BakedGeometry::Original { vertex_count } => {
+                recipes = (0..*vertex_count as u32)
+                    .map(VertexRecipe::original)
+                    .collect();
+                (&recipes, &inst.triangles)
+            }
+            BakedGeometry::Refaceted {
+                vertices,
+                triangles,
+            } => (vertices, triangles),
+        };
+        for t in triangles {
+            let p = t.map(|v| super::subdivide::eval(&inst.positions, &verts[v as usize]));
+            let area = (p[1] - p[0]).cross(p[2] - p[0]).length() * 0.5;
+            if area <= 0.0 {
+                continue;
+            }
+            let v = t.map(|v| b.visibility[v as usize * b.light_count + light] as f64);
+            total_area += area;
+            tris.push((p, v, total_area));
+        }
+    }
+    let mut report = ErrorReport::default();
+    if tris.is_empty() {
+        return report;
+    }
+    let sampler = Sampler {
+        occluders,
+        tolerance,
+        area_samples: samples,
+    };
+    let the_light = &lights[light];
+    let mut rng = SplitMix64::new(seed);
+    let mut errors = Vec::with_capacity(n);
+    let mut wrong = 0usize;
+    for k in 0..n {
+        let x = rng.next_f64() * total_area;
+        let i = tris.partition_point(|t| t.2 < x).min(tris.len() - 1);
+        let (p, v, _) = &tris[i];
+        let (mut a, mut b) = (rng.next_f64(), rng.next_f64());
+        if a + b > 1.0 {
+            (a, b) = (1.0 - a, 1.0 - b);
+        }
+        let w = [1.0 - a - b, a, b];
+        let pos = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+        let baked_value = v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
+        let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+        let at = |q: DVec3| {
+            let point = ReceiverPoint {
+                position: q,
+                normal,
+                oriented: false,
+            };
+            let (irr, away) =
+                sampler.irradiance(&point, the_light, SplitMix64::seed_from(&[seed, k as u64]));
+            irr.visibility(away)
+        };
+        let truth = at(pos);
+        let err = (baked_value - truth).abs();
+        errors.push(err);
+        let misclassified = (baked_value >= 0.5) != (truth >= 0.5);
+        wrong += misclassified as usize;
+        if !the_light.kind.is_area() {
+            let (t1, t2) = normal.any_orthonormal_pair();
+            // A face edge-on to the light (within the guard over its size) is a terminator:
+            // either answer is right there.
+            let toward = match the_light.kind {
+                crate::scene::LightKind::Directional => -the_light.direction,
+                _ => (the_light.position - pos).normalize_or_zero(),
+            };
+            let grazing = normal.dot(toward).abs()
+                * (p[1] - p[0]).length().max((p[2] - p[0]).length())
+                <= guard;
+            let near = grazing
+                || (0..8).any(|j| {
+                    let phi = j as f64 * std::f64::consts::FRAC_PI_4;
+                    let q = pos + (t1 * phi.cos() + t2 * phi.sin()) * guard;
+                    (at(q) >= 0.5) != (truth >= 0.5)
+                });
+            if !near && misclassified && std::env::var_os("EPSBAKE_DEBUG_TRUTH").is_some() {
+                eprintln!("misclassified at {pos} (+origin {}): baked {baked_value} truth {truth} normal {normal}", scene.origin);
+            }
+            if !near {
+                report.far_points += 1;
+                report.misclassified_far += misclassified as usize;
+            }
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    report.points = n;
+    report.mean_abs_error = errors.iter().sum::<f64>() / n as f64;
+    report.p95_abs_error = errors[(n * 95 / 100).min(n - 1)];
+    report.max_abs_error = errors[n - 1];
+    report.misclassified_area = wrong as f64 / n as f64;
+    report
+}

@@ -1,0 +1,404 @@
+//! The analytic bake of hard lights: faces crossed by shadow boundaries are re-facetized
+//! along them ([`crate::refacet`]); every output triangle is then wholly lit or wholly in
+//! shadow of each hard light, so its value is decided once (at its centroid) and vertices are
+//! duplicated where neighbouring triangles disagree, which keeps the jump sharp — along cast
+//! shadows and along the terminator of curved models alike. Area lights, which have no
+//! analytic boundaries yet, are sampled per output vertex.
+
+use std::collections::{BTreeMap, HashMap};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::accel::Bvh;
+use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
+use crate::geom::rng::SplitMix64;
+use crate::geom::Tolerance;
+use crate::mesh::Prepared;
+use crate::plan::Plan;
+use crate::refacet::{self, FaceFrame, FaceInput, RefacetStats, Segment2};
+use crate::reference::{sampler, Irradiance, ReceiverPoint, Sampler};
+use crate::scene::{Light, Scene};
+use crate::visibility::{self, Discontinuity, FaceRef, SceneFaces, TracePoint, VisibilityStats};
+use crate::Progress;
+
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct AnalyticStats {
+    pub visibility: VisibilityStats,
+    pub refacet: RefacetStats,
+    pub faces_split: u64,
+    pub faces_refacet_failed: u64,
+    pub visibility_s: f64,
+    pub refacet_shade_s: f64,
+}
+
+/// Splits of one welded edge: canonical parameters (low id → high id), sorted, merged.
+type EdgeSplits = BTreeMap<(u32, u32), Vec<f64>>;
+
+fn collect_edge_splits(discs: &[Discontinuity], prepared: &Prepared, merge_tol: f64) -> EdgeSplits {
+    let mut splits: EdgeSplits = BTreeMap::new();
+    for d in discs {
+        for p in [&d.a, &d.b] {
+            if let TracePoint::Edge {
+                instance, edge, t, ..
+            } = p
+            {
+                if *t > 0.0 && *t < 1.0 {
+                    splits.entry((*instance, *edge)).or_default().push(*t);
+                }
+            }
+        }
+    }
+    for ((instance, edge), ts) in splits.iter_mut() {
+        let mesh = &prepared.instances[*instance as usize];
+        let e = &mesh.topology.edges[*edge as usize];
+        let len =
+            (mesh.weld.positions[e.v[1] as usize] - mesh.weld.positions[e.v[0] as usize]).length();
+        let t_tol = if len > 0.0 { merge_tol / len } else { 1.0 };
+        ts.sort_by(f64::total_cmp);
+        let mut merged: Vec<f64> = Vec::with_capacity(ts.len());
+        for &t in ts.iter() {
+            // Splits within the merge tolerance of a corner or of each other are one point.
+            if t <= t_tol || t >= 1.0 - t_tol {
+                continue;
+            }
+            match merged.last() {
+                Some(&last) if t - last <= t_tol => {}
+                _ => merged.push(t),
+            }
+        }
+        *ts = merged;
+    }
+    splits
+}
+
+/// Where an output vertex comes from, for sharing between faces of an instance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum PointKey {
+    Corner(u32),
+    /// Original vertex pair (low, high), welded edge, canonical split index.
+    Edge(u32, u32, u32, u32),
+    Interior(u32, u32),
+}
+
+/// Bakes every receiver with the analytic method.
+#[allow(clippy::too_many_arguments)]
+pub fn bake_analytic(
+    scene: &Scene,
+    prepared: &Prepared,
+    plan: &Plan,
+    lights: &[Light],
+    occluders: &Bvh,
+    tolerance: &Tolerance,
+    area_samples: u32,
+    progress: &dyn Progress,
+) -> (Vec<BakedPrimitive>, AnalyticStats) {
+    let t0 = std::time::Instant::now();
+    let faces = SceneFaces::new(
+        prepared,
+        &plan.receivers,
+        &plan.occluders,
+        tolerance.scene_diagonal,
+    );
+    let (mut discs, mut vstats) =
+        visibility::hard_boundaries(&faces, &plan.occluders, lights, tolerance.eps);
+    if lights.iter().any(|l| !l.kind.is_area()) {
+        let (pierced, pstats) = visibility::intersection_boundaries(&faces, tolerance.eps);
+        discs.extend(pierced);
+        vstats += pstats;
+    }
+    let visibility_s = t0.elapsed().as_secs_f64();
+    // Split points closer than this merge (well under ε, so features ε apart stay apart).
+    let merge_tol = tolerance.eps * 0.01;
+    let splits = collect_edge_splits(&discs, prepared, merge_tol);
+    let mut by_face: BTreeMap<FaceRef, Vec<&Discontinuity>> = BTreeMap::new();
+    for d in &discs {
+        by_face.entry(d.receiver).or_default().push(d);
+    }
+
+    let t1 = std::time::Instant::now();
+    let total: u64 = plan
+        .receivers
+        .iter()
+        .map(|&i| scene.instances[i].triangles.len() as u64)
+        .sum();
+    progress.start("shading", total);
+    let sampler = Sampler {
+        occluders,
+        tolerance,
+        area_samples,
+    };
+    let weights: Vec<f64> = lights.iter().map(sampler::luminance).collect();
+    let results: Vec<(BakedPrimitive, RefacetStats, u64, u64)> = plan
+        .receivers
+        .par_iter()
+        .map(|&i| {
+            let r = bake_instance(
+                i, scene, prepared, lights, &weights, &sampler, &splits, &by_face, merge_tol,
+            );
+            progress.inc(scene.instances[i].triangles.len() as u64);
+            r
+        })
+        .collect();
+    progress.finish();
+    let mut stats = AnalyticStats {
+        visibility: vstats,
+        visibility_s,
+        ..Default::default()
+    };
+    let mut prims = Vec::with_capacity(results.len());
+    for (p, r, split, failed) in results {
+        stats.refacet += r;
+        stats.faces_split += split;
+        stats.faces_refacet_failed += failed;
+        prims.push(p);
+    }
+    stats.refacet_shade_s = t1.elapsed().as_secs_f64();
+    (prims, stats)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn bake_instance(
+    index: usize,
+    scene: &Scene,
+    prepared: &Prepared,
+    lights: &[Light],
+    weights: &[f64],
+    sampler: &Sampler,
+    splits: &EdgeSplits,
+    by_face: &BTreeMap<FaceRef, Vec<&Discontinuity>>,
+    merge_tol: f64,
+) -> (BakedPrimitive, RefacetStats, u64, u64) {
+    let instance = &scene.instances[index];
+    let mesh = &prepared.instances[index];
+    let n_lights = lights.len();
+    let mut rstats = RefacetStats::default();
+    let (mut faces_split, mut failed) = (0u64, 0u64);
+    let mut recipes: Vec<VertexRecipe> = Vec::new();
+    let mut values: Vec<Vec<f32>> = Vec::new();
+    let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut index_of: HashMap<(PointKey, Vec<u32>), u32> = HashMap::new();
+    let empty: Vec<&Discontinuity> = Vec::new();
+
+    for f in 0..instance.triangles.len() {
+        let orig = instance.triangles[f];
+        let welded = mesh.triangles[f];
+        let tri = mesh.face_positions(f);
+        let normal = mesh.face_normals[f];
+        let oriented = mesh.closed[f];
+        let key = FaceRef {
+            instance: index as u32,
+            face: f as u32,
+        };
+        let discs = by_face.get(&key).unwrap_or(&empty);
+
+        // The face's split points and segments, in its own frame.
+        let mut edge_splits: [Vec<f64>; 3] = Default::default();
+        let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
+        for k in 0..3 {
+            let (a, b) = (welded[k], welded[(k + 1) % 3]);
+            let Some(edge) = mesh.topology.find_edge(a.min(b), a.max(b)) else {
+                continue;
+            };
+            if let Some(ts) = splits.get(&(index as u32, edge)) {
+                let n = ts.len() as u32;
+                if a < b {
+                    edge_splits[k] = ts.clone();
+                    split_ids[k] = (0..n).map(|j| (edge, j)).collect();
+                } else {
+                    edge_splits[k] = ts.iter().rev().map(|t| 1.0 - t).collect();
+                    split_ids[k] = (0..n).rev().map(|j| (edge, j)).collect();
+                }
+            }
+        }
+        let frame = FaceFrame::new(tri);
+        let mut pieces: Option<refacet::FaceOutput> = None;
+        if let Some(frame) =
+            frame.filter(|_| !discs.is_empty() || edge_splits.iter().any(|s| !s.is_empty()))
+        {
+            let input = FaceInput {
+                corners: frame.corners_2d(tri),
+                edge_splits: edge_splits.clone(),
+                segments: discs
+                    .iter()
+                    .map(|d| Segment2 {
+                        a: frame.to_2d(d.a.position()),
+                        b: frame.to_2d(d.b.position()),
+                        tag: d.light,
+                    })
+                    .collect(),
+            };
+            match refacet::refacet_face(&input, merge_tol, &mut rstats) {
+                Ok(out) => {
+                    faces_split += (out.triangles.len() > 1) as u64;
+                    pieces = Some(out);
+                }
+                Err(e) => {
+                    if std::env::var_os("EPSBAKE_DEBUG_REFACET").is_some() {
+                        eprintln!("refacet instance {index} face {f}: {e}");
+                    }
+                    failed += 1
+                }
+            }
+        }
+
+        // Each output triangle: (recipes and keys of its corners).
+        let mut local: Vec<([VertexRecipe; 3], [PointKey; 3])> = Vec::new();
+        match &pieces {
+            Some(out) => {
+                let split_offset =
+                    |k: usize| 3 + edge_splits[..k].iter().map(Vec::len).sum::<usize>();
+                let point_key = |p: usize| -> PointKey {
+                    if p < 3 {
+                        return PointKey::Corner(orig[p]);
+                    }
+                    for k in 0..3 {
+                        let (lo, n) = (split_offset(k), edge_splits[k].len());
+                        if p >= lo && p < lo + n {
+                            let (edge, j) = split_ids[k][p - lo];
+                            let (a, b) = (orig[k], orig[(k + 1) % 3]);
+                            return PointKey::Edge(a.min(b), a.max(b), edge, j);
+                        }
+                    }
+                    PointKey::Interior(f as u32, p as u32)
+                };
+                // Edge points take the canonical parameter of their welded edge, from its low
+                // end, so both faces of the edge build bit-identical positions.
+                let recipe_of = |p: usize| -> VertexRecipe {
+                    for k in 0..3 {
+                        let (lo, n) = (split_offset(k), edge_splits[k].len());
+                        if p >= lo && p < lo + n {
+                            let (edge, j) = split_ids[k][p - lo];
+                            let t = splits[&(index as u32, edge)][j as usize];
+                            let (a, b) = (k, (k + 1) % 3);
+                            let (from, to) = if welded[a] < welded[b] {
+                                (a, b)
+                            } else {
+                                (b, a)
+                            };
+                            return VertexRecipe {
+                                src: [orig[from], orig[to], orig[from]],
+                                weight: [1.0 - t, t, 0.0],
+                            };
+                        }
+                    }
+                    out.points[p].recipe(orig)
+                };
+                for t in &out.triangles {
+                    let r = t.map(|p| recipe_of(p as usize));
+                    local.push((r, t.map(|p| point_key(p as usize))));
+                }
+            }
+            None => {
+                let r = [0, 1, 2].map(|k| VertexRecipe::original(orig[k]));
+                local.push((r, [0, 1, 2].map(|k| PointKey::Corner(orig[k]))));
+            }
+        }
+
+        for (recipe, keys) in local {
+            let corners =
+                recipe.map(|r| crate::reference::subdivide::eval(&instance.positions, &r));
+            let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+            let point = ReceiverPoint {
+                position: centroid,
+                normal,
+                oriented,
+            };
+            // Hard lights: one value for the whole triangle.
+            let mut tri_values: Vec<u32> = Vec::with_capacity(n_lights);
+            for (l, light) in lights.iter().enumerate() {
+                if light.kind.is_area() {
+                    tri_values.push(u32::MAX);
+                } else {
+                    let (irr, away) = sampler.irradiance(&point, light, l as u64);
+                    tri_values.push((irr.visibility(away) as f32).to_bits());
+                }
+            }
+            let mut ids = [0u32; 3];
+            for c in 0..3 {
+                let k = (keys[c], tri_values.clone());
+                let id = match index_of.get(&k) {
+                    Some(&id) => id,
+                    None => {
+                        let id = recipes.len() as u32;
+                        recipes.push(recipe[c]);
+                        let p = ReceiverPoint {
+                            position: corners[c],
+                            normal,
+                            oriented,
+                        };
+                        let mut vals = Vec::with_capacity(n_lights);
+                        let mut irrs = Vec::with_capacity(n_lights);
+                        for (l, light) in lights.iter().enumerate() {
+                            let seed = SplitMix64::seed_from(&[index as u64, id as u64, l as u64]);
+                            let (irr, away) = sampler.irradiance(&p, light, seed);
+                            let v = if light.kind.is_area() {
+                                irr.visibility(away) as f32
+                            } else {
+                                f32::from_bits(tri_values[l])
+                            };
+                            vals.push(v);
+                            irrs.push((irr.unoccluded * v as f64, irr.unoccluded));
+                        }
+                        values.push(vals);
+                        irradiance.push(irrs);
+                        index_of.insert(k, id);
+                        id
+                    }
+                };
+                ids[c] = id;
+            }
+            triangles.push(ids);
+        }
+    }
+
+    let untouched = faces_split == 0
+        && failed == 0
+        && recipes.len() == instance.positions.len()
+        && recipes
+            .iter()
+            .enumerate()
+            .all(|(v, r)| *r == VertexRecipe::original(v as u32));
+    let n = recipes.len();
+    let mut visibility = Vec::with_capacity(n * n_lights);
+    let mut factor = Vec::with_capacity(n);
+    for v in 0..n {
+        visibility.extend_from_slice(&values[v]);
+        let (mut occ, mut unocc) = (0.0, 0.0);
+        for (l, (o, u)) in irradiance[v].iter().enumerate() {
+            occ += weights[l] * o;
+            unocc += weights[l] * u;
+        }
+        let away = values[v].iter().all(|x| *x == 0.0);
+        factor.push(
+            Irradiance {
+                occluded: occ,
+                unoccluded: unocc,
+                rays: 0,
+            }
+            .visibility(away) as f32,
+        );
+    }
+    let geometry = if untouched && triangles == instance.triangles {
+        BakedGeometry::Original { vertex_count: n }
+    } else {
+        BakedGeometry::Refaceted {
+            vertices: recipes,
+            triangles,
+        }
+    };
+    (
+        BakedPrimitive {
+            instance: index,
+            geometry,
+            visibility,
+            factor,
+            light_count: n_lights,
+            shadow_rays: 0,
+        },
+        rstats,
+        faces_split,
+        failed,
+    )
+}

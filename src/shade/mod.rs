@@ -1,0 +1,6 @@
+//! Stages 5–6, refacet and shade for the analytic bake: receiving faces are split along
+//! their discontinuity segments, and each output vertex gets its value per light.
+
+pub mod hard;
+
+pub use hard::{bake_analytic, AnalyticStats};

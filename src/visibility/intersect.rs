@@ -1,0 +1,122 @@
+//! Intersection lines of interpenetrating faces (parts of one asset pushed into each other:
+//! a tree's trunk in its crown, suzanne's eyes). A receiving face pierced by another
+//! component's face gets the intersection segment as a boundary: beyond it the face is
+//! inside the other part, and a triangle straddling it would take one value for both sides.
+//! Where the segment ends on the receiver's own edge, the point comes from that edge and the
+//! other face's plane alone, so the neighbour across the edge splits it identically.
+
+use glam::DVec3;
+
+use super::{FaceRef, SceneFaces, TracePoint};
+use crate::geom::Aabb;
+
+/// Signed distances of `tri`'s corners to the plane of `other`.
+fn plane_distances(tri: &[DVec3; 3], other: &[DVec3; 3]) -> Option<[f64; 3]> {
+    let n = (other[1] - other[0])
+        .cross(other[2] - other[0])
+        .try_normalize()?;
+    Some(tri.map(|p| n.dot(p - other[0])))
+}
+
+/// The interval of `tri` along the line `origin + t·dir`, from where its edges cross the
+/// other face's plane (`d`: its corners' distances to that plane, all non-zero, mixed signs).
+/// Each end carries the edge (corner k → k+1) it lies on.
+fn interval(
+    tri: &[DVec3; 3],
+    d: &[f64; 3],
+    origin: DVec3,
+    dir: DVec3,
+) -> Option<[(f64, usize, DVec3); 2]> {
+    let mut ends = Vec::with_capacity(2);
+    for k in 0..3 {
+        let j = (k + 1) % 3;
+        if (d[k] > 0.0) != (d[j] > 0.0) {
+            let t = d[k] / (d[k] - d[j]);
+            let p = tri[k] + (tri[j] - tri[k]) * t;
+            ends.push(((p - origin).dot(dir), k, p));
+        }
+    }
+    if ends.len() != 2 {
+        return None;
+    }
+    if ends[0].0 > ends[1].0 {
+        ends.swap(0, 1);
+    }
+    Some([ends[0], ends[1]])
+}
+
+/// The segments along which other components' faces pierce receiver face `g` (global id).
+/// Faces of the same component, and faces touching or coplanar within `eps`, are skipped.
+pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint, TracePoint)> {
+    let r = faces.faces[g as usize];
+    let tri = faces.tris[g as usize];
+    let mesh = &faces.prepared.instances[r.instance as usize];
+    let component = mesh.topology.face_component[r.face as usize];
+    let mut out = Vec::new();
+    let bounds = Aabb::from_points(&tri).inflated(eps);
+    let mut candidates = Vec::new();
+    faces.bvh.query_aabb(&bounds, |f| candidates.push(f));
+    candidates.sort_unstable();
+    for f in candidates {
+        let o: FaceRef = faces.faces[f as usize];
+        if o.instance == r.instance
+            && faces.prepared.instances[o.instance as usize]
+                .topology
+                .face_component[o.face as usize]
+                == component
+        {
+            continue;
+        }
+        let other = faces.tris[f as usize];
+        let (Some(dr), Some(df)) = (plane_distances(&tri, &other), plane_distances(&other, &tri))
+        else {
+            continue;
+        };
+        // Piercing only: every corner clearly off the other plane, on both sides.
+        let crosses = |d: &[f64; 3]| {
+            d.iter().all(|x| x.abs() > eps)
+                && d.iter().any(|x| *x > 0.0)
+                && d.iter().any(|x| *x < 0.0)
+        };
+        if !crosses(&dr) || !crosses(&df) {
+            continue;
+        }
+        let nr = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+        let nf = (other[1] - other[0]).cross(other[2] - other[0]);
+        let Some(dir) = nr.cross(nf).try_normalize() else {
+            continue;
+        };
+        let origin = tri[0];
+        let (Some(ir), Some(if_)) = (
+            interval(&tri, &dr, origin, dir),
+            interval(&other, &df, origin, dir),
+        ) else {
+            continue;
+        };
+        let lo = if ir[0].0 >= if_[0].0 {
+            (ir[0], true)
+        } else {
+            (if_[0], false)
+        };
+        let hi = if ir[1].0 <= if_[1].0 {
+            (ir[1], true)
+        } else {
+            (if_[1], false)
+        };
+        if hi.0 .0 - lo.0 .0 <= eps {
+            continue;
+        }
+        let point = |(t, k, p): (f64, usize, DVec3), on_receiver_edge: bool| -> TracePoint {
+            let _ = t;
+            if on_receiver_edge {
+                faces.edge_point(g, k, dr[k], dr[(k + 1) % 3])
+            } else {
+                // Where the other face's edge pierces the receiver: project onto its plane.
+                let n = nr.normalize();
+                TracePoint::Interior(p - n * n.dot(p - tri[0]))
+            }
+        };
+        out.push((point(lo.0, lo.1), point(hi.0, hi.1)));
+    }
+    out
+}

@@ -1,0 +1,433 @@
+//! Stage 4, visibility: the shadow boundaries of hard lights as discontinuity segments on the
+//! receiving faces (robust ε visibility, Duguet & Drettakis 2002).
+//!
+//! For each hard light, every occluder edge is classified against the light's lines
+//! ([`silhouette`]); each silhouette edge's swath is cut by its ESLs and validated piece by
+//! piece ([`swath`]); the validated pieces land on receiver faces as segments whose ends on
+//! a face's edges are computed once per shared edge (so both faces split that edge at the
+//! same point).
+
+pub mod family;
+pub mod intersect;
+pub mod silhouette;
+pub mod swath;
+
+use std::ops::AddAssign;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::accel::Bvh;
+use crate::geom::Aabb;
+use crate::mesh::Prepared;
+use crate::scene::{Light, LightKind};
+pub use family::LineFamily;
+pub use silhouette::{classify_edge, EdgeRole};
+
+/// A face of one instance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FaceRef {
+    pub instance: u32,
+    pub face: u32,
+}
+
+/// Where a boundary endpoint lies on its receiver face. Edge points carry their parameter
+/// along the canonical (welded, low id → high id) edge, so both faces of the edge agree.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TracePoint {
+    Vertex {
+        instance: u32,
+        vertex: u32,
+        pos: DVec3,
+    },
+    Edge {
+        instance: u32,
+        edge: u32,
+        t: f64,
+        pos: DVec3,
+    },
+    Interior(DVec3),
+}
+
+impl TracePoint {
+    pub fn position(&self) -> DVec3 {
+        match self {
+            TracePoint::Vertex { pos, .. } | TracePoint::Edge { pos, .. } => *pos,
+            TracePoint::Interior(p) => *p,
+        }
+    }
+}
+
+/// A shadow boundary on one receiver face, from one light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discontinuity {
+    pub receiver: FaceRef,
+    pub a: TracePoint,
+    pub b: TracePoint,
+    /// The light, in report order.
+    pub light: u32,
+}
+
+/// The paper's Table 1 columns and more; summed over workers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct VisibilityStats {
+    pub edges_tested: u64,
+    pub silhouette_edges: u64,
+    pub edges_along_lines: u64,
+    /// Generic ESLs cutting swaths (counted per swath, so a V line shared by two silhouette
+    /// edges counts twice).
+    pub esls: u64,
+    /// ESLs with more generators than their natives: several events merged within ε.
+    pub degenerate_esls: u64,
+    /// Events from intersection lines of interpenetrating faces.
+    pub intersection_events: u64,
+    pub midlines_cast: u64,
+    pub swaths: u64,
+    pub swaths_blocked: u64,
+    pub swaths_unlanded: u64,
+    pub swath_candidate_faces: u64,
+    pub coplanar_faces: u64,
+    /// Faces touching a swath plane along an edge or at a vertex only (grazing).
+    pub touching_faces: u64,
+    pub discontinuity_segments: u64,
+    /// Segments where another component's face pierces a receiver.
+    pub intersection_segments: u64,
+}
+
+impl AddAssign for VisibilityStats {
+    fn add_assign(&mut self, o: Self) {
+        self.edges_tested += o.edges_tested;
+        self.silhouette_edges += o.silhouette_edges;
+        self.edges_along_lines += o.edges_along_lines;
+        self.esls += o.esls;
+        self.degenerate_esls += o.degenerate_esls;
+        self.intersection_events += o.intersection_events;
+        self.midlines_cast += o.midlines_cast;
+        self.swaths += o.swaths;
+        self.swaths_blocked += o.swaths_blocked;
+        self.swaths_unlanded += o.swaths_unlanded;
+        self.swath_candidate_faces += o.swath_candidate_faces;
+        self.coplanar_faces += o.coplanar_faces;
+        self.touching_faces += o.touching_faces;
+        self.discontinuity_segments += o.discontinuity_segments;
+        self.intersection_segments += o.intersection_segments;
+    }
+}
+
+/// Every non-degenerate face of the instances that cast or receive, in one BVH.
+pub struct SceneFaces<'a> {
+    pub prepared: &'a Prepared,
+    pub faces: Vec<FaceRef>,
+    /// Welded positions (world, origin-relative).
+    pub tris: Vec<[DVec3; 3]>,
+    pub is_occluder: Vec<bool>,
+    pub is_receiver: Vec<bool>,
+    pub bvh: Bvh,
+    pub diagonal: f64,
+}
+
+impl<'a> SceneFaces<'a> {
+    pub fn new(
+        prepared: &'a Prepared,
+        receivers: &[usize],
+        occluders: &[usize],
+        diagonal: f64,
+    ) -> Self {
+        let mut instances: Vec<usize> = receivers.iter().chain(occluders).copied().collect();
+        instances.sort_unstable();
+        instances.dedup();
+        let (mut faces, mut tris, mut is_occluder, mut is_receiver) =
+            (vec![], vec![], vec![], vec![]);
+        for &i in &instances {
+            let mesh = &prepared.instances[i];
+            let (rec, occ) = (receivers.contains(&i), occluders.contains(&i));
+            for f in 0..mesh.triangles.len() {
+                if mesh.topology.is_zero_area(f as u32) {
+                    continue;
+                }
+                faces.push(FaceRef {
+                    instance: i as u32,
+                    face: f as u32,
+                });
+                tris.push(mesh.face_positions(f));
+                is_occluder.push(occ);
+                is_receiver.push(rec);
+            }
+        }
+        let bvh = Bvh::build(&tris);
+        SceneFaces {
+            prepared,
+            faces,
+            tris,
+            is_occluder,
+            is_receiver,
+            bvh,
+            diagonal,
+        }
+    }
+
+    fn welded(&self, f: u32) -> (u32, [u32; 3]) {
+        let r = self.faces[f as usize];
+        (
+            r.instance,
+            self.prepared.instances[r.instance as usize].triangles[r.face as usize],
+        )
+    }
+
+    pub(crate) fn vertex_point(&self, f: u32, k: usize) -> TracePoint {
+        let (instance, w) = self.welded(f);
+        TracePoint::Vertex {
+            instance,
+            vertex: w[k],
+            pos: self.tris[f as usize][k],
+        }
+    }
+
+    /// The point where face `f`'s edge k (corner k → k+1) crosses a plane at which the
+    /// corners have signed distances `dk`, `dj`: computed from the canonical edge order.
+    pub(crate) fn edge_point(&self, f: u32, k: usize, dk: f64, dj: f64) -> TracePoint {
+        let (instance, w) = self.welded(f);
+        let mesh = &self.prepared.instances[instance as usize];
+        let (a, b) = (w[k], w[(k + 1) % 3]);
+        let (lo, hi, dlo, dhi) = if a < b {
+            (a, b, dk, dj)
+        } else {
+            (b, a, dj, dk)
+        };
+        let t = dlo / (dlo - dhi);
+        let (plo, phi) = (
+            mesh.weld.positions[lo as usize],
+            mesh.weld.positions[hi as usize],
+        );
+        let pos = plo + (phi - plo) * t;
+        match mesh.topology.find_edge(lo, hi) {
+            Some(edge) => TracePoint::Edge {
+                instance,
+                edge,
+                t,
+                pos,
+            },
+            None => TracePoint::Interior(pos),
+        }
+    }
+
+    /// The region a swath's lines sweep: the plane (thickened by ε) between the lines through
+    /// the edge's ends.
+    pub(crate) fn swath_region(
+        &self,
+        a: DVec3,
+        b: DVec3,
+        family: &LineFamily,
+        normal: &DVec3,
+        origin: &DVec3,
+        eps: f64,
+    ) -> SwathRegion {
+        let (side_a, side_b) = match *family {
+            LineFamily::Parallel { dir } => {
+                let m = normal.cross(dir);
+                let m = if m.dot(b - a) >= 0.0 { m } else { -m };
+                ((m, a), (-m, b))
+            }
+            LineFamily::Point { pos } => {
+                let ma = normal.cross(a - pos);
+                let ma = if ma.dot(b - pos) >= 0.0 { ma } else { -ma };
+                let mb = normal.cross(b - pos);
+                let mb = if mb.dot(a - pos) >= 0.0 { mb } else { -mb };
+                ((ma, pos), (mb, pos))
+            }
+        };
+        let reach = self.diagonal;
+        let corners = match *family {
+            LineFamily::Parallel { dir } => {
+                vec![
+                    a - dir * reach,
+                    a + dir * reach,
+                    b - dir * reach,
+                    b + dir * reach,
+                ]
+            }
+            LineFamily::Point { pos } => {
+                let far = |x: DVec3| pos + (x - pos) * (1.0 + reach / (x - pos).length().max(eps));
+                vec![pos, a, b, far(a), far(b)]
+            }
+        };
+        SwathRegion {
+            bounds: Aabb::from_points(&corners).inflated(eps),
+            plane: (*normal, *origin),
+            half_spaces: [
+                (side_a.0.normalize_or_zero(), side_a.1),
+                (side_b.0.normalize_or_zero(), side_b.1),
+            ],
+            eps,
+        }
+    }
+}
+
+/// A plane slab of half-width ε cut by two half-spaces (unit normals, points on them).
+pub struct SwathRegion {
+    /// A box around the region, for the BVH query.
+    pub bounds: Aabb,
+    plane: (DVec3, DVec3),
+    half_spaces: [(DVec3, DVec3); 2],
+    eps: f64,
+}
+
+impl SwathRegion {
+    pub fn overlaps(&self, b: &Aabb) -> bool {
+        let c = b.center();
+        let h = b.extent() * 0.5;
+        let radius = |n: DVec3| n.x.abs() * h.x + n.y.abs() * h.y + n.z.abs() * h.z;
+        let (n, o) = self.plane;
+        if (n.dot(c - o)).abs() > radius(n) + self.eps {
+            return false;
+        }
+        self.half_spaces
+            .iter()
+            .all(|(m, p)| m.dot(c - *p) + radius(*m) >= -self.eps)
+    }
+}
+
+/// The discontinuity segments of every hard light on every receiver face, in a
+/// deterministic order (light, occluder instance, edge).
+pub fn hard_boundaries(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    lights: &[Light],
+    eps: f64,
+) -> (Vec<Discontinuity>, VisibilityStats) {
+    let mut all = Vec::new();
+    let mut stats = VisibilityStats::default();
+    for (l, light) in lights.iter().enumerate() {
+        let Some(family) = LineFamily::of(light) else {
+            continue;
+        };
+        for &i in occluders {
+            let mesh = &faces.prepared.instances[i];
+            let topo = &mesh.topology;
+            let global_of = |f: u32| -> Option<u32> {
+                let key = FaceRef {
+                    instance: i as u32,
+                    face: f,
+                };
+                faces.faces.binary_search(&key).ok().map(|g| g as u32)
+            };
+            let results: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..topo.edges.len())
+                .into_par_iter()
+                .map(|e| {
+                    let mut st = VisibilityStats::default();
+                    let mut out = Vec::new();
+                    let edge = &topo.edges[e];
+                    let (a, b) = (
+                        mesh.weld.positions[edge.v[0] as usize],
+                        mesh.weld.positions[edge.v[1] as usize],
+                    );
+                    if !in_light_cone(light, a, b) {
+                        return (out, st);
+                    }
+                    let incident = topo.faces_of_edge(e as u32);
+                    let mut opposite = Vec::with_capacity(incident.len());
+                    let mut own = Vec::with_capacity(incident.len());
+                    for &f in incident {
+                        let tri = mesh.triangles[f as usize];
+                        if let Some(c) = tri.iter().find(|v| **v != edge.v[0] && **v != edge.v[1]) {
+                            opposite.push(mesh.weld.positions[*c as usize]);
+                        }
+                        own.extend(global_of(f));
+                    }
+                    st.edges_tested += 1;
+                    match classify_edge(a, b, &opposite, &family, eps) {
+                        EdgeRole::Generator => {
+                            st.silhouette_edges += 1;
+                            let mut pieces = Vec::new();
+                            swath::trace_swath(
+                                a,
+                                b,
+                                &own,
+                                &family,
+                                faces,
+                                eps,
+                                &mut st,
+                                &mut pieces,
+                            );
+                            for p in pieces {
+                                if faces_away_closed(faces, p.receiver, &family, &p.a) {
+                                    continue;
+                                }
+                                st.discontinuity_segments += 1;
+                                out.push(Discontinuity {
+                                    receiver: p.receiver,
+                                    a: p.a,
+                                    b: p.b,
+                                    light: l as u32,
+                                });
+                            }
+                        }
+                        EdgeRole::AlongLines => st.edges_along_lines += 1,
+                        EdgeRole::Blocker => {}
+                    }
+                    (out, st)
+                })
+                .collect();
+            for (d, s) in results {
+                all.extend(d);
+                stats += s;
+            }
+        }
+    }
+    (all, stats)
+}
+
+/// Intersection lines of interpenetrating parts on every receiver face (light tag
+/// `INTERSECTION`), in face order.
+pub fn intersection_boundaries(
+    faces: &SceneFaces,
+    eps: f64,
+) -> (Vec<Discontinuity>, VisibilityStats) {
+    let per_face: Vec<Vec<Discontinuity>> = (0..faces.faces.len() as u32)
+        .into_par_iter()
+        .filter(|&g| faces.is_receiver[g as usize])
+        .map(|g| {
+            intersect::pierced_segments(faces, g, eps)
+                .into_iter()
+                .map(|(a, b)| Discontinuity {
+                    receiver: faces.faces[g as usize],
+                    a,
+                    b,
+                    light: INTERSECTION,
+                })
+                .collect()
+        })
+        .collect();
+    let all: Vec<Discontinuity> = per_face.into_iter().flatten().collect();
+    let stats = VisibilityStats {
+        intersection_segments: all.len() as u64,
+        ..Default::default()
+    };
+    (all, stats)
+}
+
+/// The `light` tag of intersection-line segments.
+pub const INTERSECTION: u32 = u32::MAX;
+
+/// Spot lights only shadow what their cone reaches: an edge wholly outside it casts nothing.
+fn in_light_cone(light: &Light, a: DVec3, b: DVec3) -> bool {
+    let LightKind::Spot { outer_cone, .. } = light.kind else {
+        return true;
+    };
+    let cos = outer_cone.cos();
+    // The edge is outside when both ends and its middle are outside the cone (small edges;
+    // a long edge crossing the cone's axis keeps its middle inside).
+    [a, b, (a + b) * 0.5].iter().any(|p| {
+        let d = (*p - light.position).normalize_or_zero();
+        d.dot(light.direction) >= cos - 1e-6
+    })
+}
+
+/// A face of a closed, outward-oriented component turned away from the light is in its own
+/// shadow whole: no boundary needs drawing on it.
+fn faces_away_closed(faces: &SceneFaces, r: FaceRef, family: &LineFamily, at: &TracePoint) -> bool {
+    let mesh = &faces.prepared.instances[r.instance as usize];
+    let f = r.face as usize;
+    mesh.closed[f] && mesh.face_normals[f].dot(family.dir_at(at.position())) >= 0.0
+}

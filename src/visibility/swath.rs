@@ -1,0 +1,382 @@
+//! Swaths of a hard light: the plane of the family's lines through a silhouette edge, cut by
+//! its extremal stabbing lines into pieces of constant visibility, each validated by its
+//! midline (the paper's sections 4.2–4.3, for a light with one line per point).
+//!
+//! Inside the swath plane the problem is 2-D: every face crossing the plane leaves a segment
+//! there, the family's lines through the edge are a pencil (parallel, or through the light),
+//! and the ESLs along the edge are the lines through the segments' endpoints (an edge of that
+//! face crossing the plane: an EE line; a vertex in the plane: a V line) and through their
+//! crossings (intersection lines of interpenetrating faces). Between two consecutive ESLs
+//! nothing changes, so one midline decides the whole piece: it must reach the edge unblocked
+//! from the light, and then lands on the first faces beyond it.
+
+use glam::{DVec2, DVec3};
+
+use super::family::LineFamily;
+use super::{FaceRef, SceneFaces, TracePoint, VisibilityStats};
+
+/// A segment of a face inside the swath plane.
+struct PlaneSegment {
+    face: u32,
+    q: [DVec2; 2],
+    end: [TracePoint; 2],
+    /// The segment's range of line parameters s (sorted).
+    s_range: [f64; 2],
+}
+
+/// The swath's frame: 2-D coordinates in the plane through the edge and the lines.
+struct SwathFrame {
+    origin: DVec3,
+    normal: DVec3,
+    u: DVec3,
+    w: DVec3,
+    a2: DVec2,
+    b2: DVec2,
+    /// Parallel family: the lines' 2-D direction.
+    parallel_dir: Option<DVec2>,
+}
+
+fn cross(a: DVec2, b: DVec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+impl SwathFrame {
+    fn new(a: DVec3, b: DVec3, family: &LineFamily) -> Option<SwathFrame> {
+        let (origin, normal) = match *family {
+            LineFamily::Parallel { dir } => (a, (b - a).cross(dir)),
+            LineFamily::Point { pos } => (pos, (a - pos).cross(b - pos)),
+        };
+        let normal = normal.try_normalize()?;
+        let u = (b - a).try_normalize()?;
+        let w = normal.cross(u);
+        let to2 = |x: DVec3| DVec2::new((x - origin).dot(u), (x - origin).dot(w));
+        let parallel_dir = match *family {
+            LineFamily::Parallel { dir } => Some(DVec2::new(dir.dot(u), dir.dot(w))),
+            LineFamily::Point { .. } => None,
+        };
+        Some(SwathFrame {
+            origin,
+            normal,
+            u,
+            w,
+            a2: to2(a),
+            b2: to2(b),
+            parallel_dir,
+        })
+    }
+
+    fn to_2d(&self, x: DVec3) -> DVec2 {
+        DVec2::new((x - self.origin).dot(self.u), (x - self.origin).dot(self.w))
+    }
+
+    fn dist(&self, x: DVec3) -> f64 {
+        self.normal.dot(x - self.origin)
+    }
+
+    /// The point of the edge at line parameter s, and the direction of the line there.
+    fn line(&self, s: f64) -> (DVec2, DVec2) {
+        let e = self.a2 + (self.b2 - self.a2) * s;
+        (e, self.parallel_dir.unwrap_or(e))
+    }
+
+    /// The line parameter s of the family's line through `x` (None if undefined).
+    fn s_of(&self, x: DVec2) -> Option<f64> {
+        let dir = self.parallel_dir.unwrap_or(x);
+        let den = cross(self.b2 - self.a2, dir);
+        if den == 0.0 || !den.is_finite() {
+            return None;
+        }
+        Some(cross(x - self.a2, dir) / den)
+    }
+
+    /// World distance along the line per unit of τ at s.
+    fn tau_scale(&self, s: f64) -> f64 {
+        match self.parallel_dir {
+            Some(d) => d.length(),
+            None => self.line(s).0.length(),
+        }
+    }
+}
+
+/// Where line(s) meets the segment's supporting line: (τ, μ), τ = 0 at the edge, growing
+/// along the direction of travel; μ ∈ [0, 1] along the segment.
+fn hit(frame: &SwathFrame, seg: &PlaneSegment, s: f64) -> Option<(f64, f64)> {
+    let (e, d) = frame.line(s);
+    let sv = seg.q[1] - seg.q[0];
+    let den = cross(d, sv);
+    if den == 0.0 {
+        return None;
+    }
+    let tau = cross(seg.q[0] - e, sv) / den;
+    let mu = cross(e - seg.q[0], d) / cross(sv, d);
+    Some((tau, mu.clamp(0.0, 1.0)))
+}
+
+/// One validated piece of a swath landing on a receiver face.
+pub struct SwathPiece {
+    pub receiver: FaceRef,
+    pub a: TracePoint,
+    pub b: TracePoint,
+}
+
+/// Processes the swath of silhouette edge `a`–`b` (world, origin-relative), whose own faces
+/// are `own` (global face ids, excluded). Pushes the validated pieces.
+#[allow(clippy::too_many_arguments)]
+pub fn trace_swath(
+    a: DVec3,
+    b: DVec3,
+    own: &[u32],
+    family: &LineFamily,
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<SwathPiece>,
+) {
+    let Some(frame) = SwathFrame::new(a, b, family) else {
+        return;
+    };
+    // 1. Faces crossing the swath plane within the pencil of lines through the edge.
+    let mut segments: Vec<PlaneSegment> = Vec::new();
+    let region = faces.swath_region(a, b, family, &frame.normal, &frame.origin, eps);
+    faces.bvh.query_where(
+        |bounds| region.overlaps(bounds),
+        |f| {
+            if own.contains(&f) {
+                return;
+            }
+            if let Some(seg) = plane_segment(&frame, faces, f, eps, stats) {
+                segments.push(seg);
+            }
+        },
+    );
+    segments.sort_by_key(|s| s.face);
+    stats.swath_candidate_faces += segments.len() as u64;
+
+    // 2. ESLs along the edge: lines through segment endpoints and crossings.
+    let mut events: Vec<f64> = vec![0.0, 1.0];
+    let edge_2d = PlaneSegment {
+        face: u32::MAX,
+        q: [frame.a2, frame.b2],
+        end: [TracePoint::Interior(a), TracePoint::Interior(b)],
+        s_range: [0.0, 1.0],
+    };
+    for seg in &segments {
+        events.extend(seg.s_range.iter().copied().filter(|s| *s > 0.0 && *s < 1.0));
+        // A face piercing the edge itself (interpenetrating parts): on one side of the
+        // crossing it is beyond the edge, on the other it hides it.
+        if let Some(x) = proper_crossing(seg, &edge_2d) {
+            if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
+                events.push(s);
+                stats.intersection_events += 1;
+            }
+        }
+    }
+    for i in 0..segments.len() {
+        for j in i + 1..segments.len() {
+            if let Some(x) = proper_crossing(&segments[i], &segments[j]) {
+                if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
+                    events.push(s);
+                    stats.intersection_events += 1;
+                }
+            }
+        }
+    }
+    events.sort_by(f64::total_cmp);
+    // Lines closer than ε over the shaft are one line (the topological criterion): along the
+    // edge, ε across the lines is this much s.
+    let across = match frame.parallel_dir {
+        Some(d) => cross(frame.b2 - frame.a2, d).abs(),
+        None => {
+            let far = faces.diagonal / frame.a2.length().min(frame.b2.length()).max(eps);
+            cross(frame.b2 - frame.a2, frame.a2.normalize_or_zero()).abs() * (1.0 + far)
+        }
+    };
+    let s_tol = if across > 0.0 { eps / across } else { 1.0 };
+    let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, merged events)
+    for s in events {
+        match lines.last_mut() {
+            Some((last, n)) if s - *last <= s_tol => *n += 1,
+            _ => lines.push((s, 1)),
+        }
+    }
+    if let Some(last) = lines.last_mut() {
+        last.0 = 1.0;
+    }
+    // Each cluster is one ESL of this swath (its ends are the V lines through the edge's
+    // vertices); one that merged several events within ε is degenerate.
+    let degenerate = lines.iter().filter(|(_, n)| *n > 1).count() as u64;
+    stats.esls += lines.len() as u64 - degenerate;
+    stats.degenerate_esls += degenerate;
+
+    // 3. Validate each piece by its midline.
+    for pair in lines.windows(2) {
+        let (s0, s1) = (pair[0].0, pair[1].0);
+        if s1 - s0 <= s_tol {
+            continue;
+        }
+        let sm = 0.5 * (s0 + s1);
+        let scale = frame.tau_scale(sm);
+        let mut hits: Vec<(f64, usize)> = Vec::new();
+        let mut blocked = false;
+        for (k, seg) in segments.iter().enumerate() {
+            if sm < seg.s_range[0] || sm > seg.s_range[1] {
+                continue;
+            }
+            let Some((tau, _)) = hit(&frame, seg, sm) else {
+                continue;
+            };
+            let along = tau * scale;
+            // Behind a point light: not between it and anything.
+            if frame.parallel_dir.is_none() && tau <= -1.0 {
+                continue;
+            }
+            if along < -eps {
+                if faces.is_occluder[seg.face as usize] {
+                    blocked = true;
+                    break;
+                }
+            } else {
+                hits.push((along, k));
+            }
+        }
+        stats.midlines_cast += 1;
+        if blocked {
+            stats.swaths_blocked += 1;
+            continue;
+        }
+        hits.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let mut landed = false;
+        for (_, k) in hits {
+            let seg = &segments[k];
+            let f = seg.face as usize;
+            if faces.is_receiver[f] {
+                let end = |s: f64| -> Option<TracePoint> {
+                    // An endpoint of this segment on the ESL: use it exactly.
+                    for e in 0..2 {
+                        let se = if e == 0 {
+                            seg.s_of_end(0, &frame)
+                        } else {
+                            seg.s_of_end(1, &frame)
+                        };
+                        if (se - s).abs() <= s_tol {
+                            return Some(seg.end[e].clone());
+                        }
+                    }
+                    let (_, mu) = hit(&frame, seg, s)?;
+                    let p0 = seg.end[0].position();
+                    let p1 = seg.end[1].position();
+                    Some(TracePoint::Interior(p0 + (p1 - p0) * mu))
+                };
+                if let (Some(pa), Some(pb)) = (end(s0), end(s1)) {
+                    out.push(SwathPiece {
+                        receiver: faces.faces[f],
+                        a: pa,
+                        b: pb,
+                    });
+                    stats.swaths += 1;
+                    landed = true;
+                }
+            }
+            if faces.is_occluder[f] {
+                break;
+            }
+        }
+        if !landed {
+            stats.swaths_unlanded += 1;
+        }
+    }
+}
+
+impl PlaneSegment {
+    fn s_of_end(&self, e: usize, frame: &SwathFrame) -> f64 {
+        frame.s_of(self.q[e]).unwrap_or(f64::NAN)
+    }
+}
+
+/// The crossing of two segments' interiors (not at an endpoint), if they properly cross.
+fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment) -> Option<DVec2> {
+    if a.s_range[1] < b.s_range[0] || b.s_range[1] < a.s_range[0] {
+        return None;
+    }
+    let (p, r) = (a.q[0], a.q[1] - a.q[0]);
+    let (q, s) = (b.q[0], b.q[1] - b.q[0]);
+    let den = cross(r, s);
+    if den == 0.0 {
+        return None;
+    }
+    let t = cross(q - p, s) / den;
+    let u = cross(q - p, r) / den;
+    // Strictly inside both: shared endpoints of neighbouring faces are not crossings.
+    const INTERIOR: f64 = 1e-9;
+    if t > INTERIOR && t < 1.0 - INTERIOR && u > INTERIOR && u < 1.0 - INTERIOR {
+        Some(p + r * t)
+    } else {
+        None
+    }
+}
+
+/// The segment face `f` leaves in the swath plane. Vertices within `eps` of the plane are
+/// on it (so neighbouring faces decide alike); a face entirely within ε of the plane is
+/// edge-on to the light and blocks nothing.
+fn plane_segment(
+    frame: &SwathFrame,
+    faces: &SceneFaces,
+    f: u32,
+    eps: f64,
+    stats: &mut VisibilityStats,
+) -> Option<PlaneSegment> {
+    let tri = &faces.tris[f as usize];
+    let d = tri.map(|p| frame.dist(p));
+    let on = d.map(|x| x.abs() <= eps);
+    let n_on = on.iter().filter(|o| **o).count();
+    if n_on == 3 {
+        stats.coplanar_faces += 1;
+        return None;
+    }
+    // A face touching the plane along an edge (third vertex off it) or at one vertex only
+    // grazes the lines there: neither a blocker nor a place they land.
+    let above = d.iter().zip(&on).any(|(x, o)| !o && *x > 0.0);
+    let below = d.iter().zip(&on).any(|(x, o)| !o && *x < 0.0);
+    if !(above && below) {
+        if n_on > 0 {
+            stats.touching_faces += 1;
+        }
+        return None;
+    }
+    let mut ends: Vec<TracePoint> = Vec::with_capacity(2);
+    for (k, _) in on.iter().enumerate().filter(|(_, o)| **o) {
+        ends.push(faces.vertex_point(f, k));
+    }
+    for k in 0..3 {
+        let j = (k + 1) % 3;
+        if !on[k] && !on[j] && (d[k] > 0.0) != (d[j] > 0.0) {
+            ends.push(faces.edge_point(f, k, d[k], d[j]));
+        }
+    }
+    if ends.len() != 2 {
+        return None;
+    }
+    let q = [
+        frame.to_2d(ends[0].position()),
+        frame.to_2d(ends[1].position()),
+    ];
+    if q[0] == q[1] {
+        return None;
+    }
+    let s0 = frame.s_of(q[0])?;
+    let s1 = frame.s_of(q[1])?;
+    if !(s0.is_finite() && s1.is_finite()) {
+        return None;
+    }
+    let s_range = [s0.min(s1), s0.max(s1)];
+    if s_range[1] < 0.0 || s_range[0] > 1.0 {
+        return None;
+    }
+    let [e0, e1]: [TracePoint; 2] = ends.try_into().ok()?;
+    Some(PlaneSegment {
+        face: f,
+        q,
+        end: [e0, e1],
+        s_range,
+    })
+}

@@ -1,0 +1,142 @@
+//! The analytic bake of hard lights against the sampled ground truth: every point farther
+//! than 3ε from a true shadow boundary is classified correctly.
+
+use epsbake::accel::Bvh;
+use epsbake::{BakeOptions, Method, NoProgress};
+
+use crate::util::*;
+
+fn check(path: &std::path::Path, points: usize) -> epsbake::reference::truth::ErrorReport {
+    let scene = epsbake::scene::load(path).expect("load");
+    let opts = BakeOptions {
+        method: Method::Analytic,
+        ..Default::default()
+    };
+    let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+    let mut tris = Vec::new();
+    for &i in &bake.plan.occluders {
+        let inst = &scene.instances[i];
+        tris.extend(
+            inst.triangles
+                .iter()
+                .map(|t| t.map(|v| inst.positions[v as usize])),
+        );
+    }
+    let bvh = Bvh::build(&tris);
+    let guard = 3.0 * bake.tolerance.eps;
+    epsbake::reference::truth::compare(
+        &scene,
+        &bake.primitives,
+        &bake.lights,
+        0,
+        &bvh,
+        &bake.tolerance,
+        64,
+        points,
+        guard,
+        42,
+    )
+}
+
+#[test]
+fn fixtures_are_classified_correctly_away_from_boundaries() {
+    let mut failures = Vec::new();
+    for name in [
+        "box_on_plane.glb",
+        "box_on_plane_soup.glb",
+        "box_on_plane_small.glb",
+        "box_on_plane_large.glb",
+        "box_on_plane_offset.glb",
+        "box_resting.glb",
+        "intersecting_boxes.glb",
+        "collinear_leaves.glb",
+        "coplanar_quads.glb",
+        "cube_of_cubes_4.glb",
+        "fine_sphere.glb",
+    ] {
+        let r = check(&fixture(name), 4000);
+        eprintln!("{name}: {r:?}");
+        if r.misclassified_far > 0 {
+            failures.push(format!(
+                "{name}: {} of {} far points wrong",
+                r.misclassified_far, r.far_points
+            ));
+        }
+        // Faces edge-on to the light (the cube sides under a vertical sun) count as near.
+        assert!(
+            r.far_points > r.points / 4,
+            "{name}: enough points far from boundaries"
+        );
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Output triangle and vertex counts of an analytic bake.
+fn topology(path: &std::path::Path) -> (usize, usize) {
+    let dir = tempdir();
+    let out = dir.path().join("o.glb");
+    let o = epsbake_ok(&[
+        "bake",
+        s(path),
+        "-o",
+        s(&out),
+        "--method",
+        "analytic",
+        "--json",
+    ]);
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    (
+        r["output_triangles"].as_u64().unwrap() as usize,
+        r["output_vertices"].as_u64().unwrap() as usize,
+    )
+}
+
+#[test]
+fn same_topology_scaled_offset_and_as_soup() {
+    let reference = topology(&fixture("box_on_plane.glb"));
+    for name in [
+        "box_on_plane_small.glb",
+        "box_on_plane_large.glb",
+        "box_on_plane_offset.glb",
+    ] {
+        assert_eq!(topology(&fixture(name)), reference, "{name}");
+    }
+    // Soup has the same shadows (checked above against the truth) and triangle count; its
+    // vertices are not shared, so there are more of them.
+    assert_eq!(topology(&fixture("box_on_plane_soup.glb")).0, reference.0);
+}
+
+#[test]
+fn real_assets_on_a_ground_plane_validate() {
+    let dir = tempdir();
+    let mut outs = Vec::new();
+    for (i, rel) in [
+        "kenney-nature/cactus_tall.glb",
+        "suzanne/suzanne.glb",
+        "spider/Spider_binary_soup.glb",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let out = dir.path().join(format!("a{i}.glb"));
+        let o = epsbake_ok(&[
+            "bake",
+            s(&shared_scene(rel)),
+            "-o",
+            s(&out),
+            "--method",
+            "analytic",
+            "--sun",
+            "0.3,-1,0.2",
+            "--ground-plane",
+            "--json",
+        ]);
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(r["analytic"]["faces_refacet_failed"], 0, "{rel}");
+        outs.push(out);
+    }
+    let files: Vec<&std::path::Path> = outs.iter().map(|p| p.as_path()).collect();
+    for (r, f) in validate(&files).iter().zip(&files) {
+        assert_eq!(r.errors, 0, "{}: {:?}", f.display(), r.messages);
+    }
+}
