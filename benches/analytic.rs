@@ -8,6 +8,8 @@
 //! `EPSBAKE_BENCH_QUICK=1`: one run of one small fixture (CI smoke run). Each scene runs in
 //! a child process so its peak memory (VmHWM) is its own.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -20,10 +22,7 @@ use epsbake::{BakeOptions, Method, NoProgress};
 
 const TRUTH_POINTS: usize = 20_000;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+use common::median;
 
 fn peak_rss_kib() -> u64 {
     std::fs::read_to_string("/proc/self/status")
@@ -69,16 +68,7 @@ fn cases(root: &Path, quick: bool) -> Vec<(&'static str, PathBuf, bool)> {
 }
 
 fn error_of(scene: &Scene, bake: &epsbake::Bake) -> ErrorReport {
-    let mut tris = Vec::new();
-    for &i in &bake.plan.occluders {
-        let inst = &scene.instances[i];
-        tris.extend(
-            inst.triangles
-                .iter()
-                .map(|t| t.map(|v| inst.positions[v as usize])),
-        );
-    }
-    let bvh = Bvh::build(&tris);
+    let bvh = Bvh::build(&bake.plan.occluder_triangles(scene));
     compare(
         scene,
         &bake.primitives,
@@ -170,15 +160,7 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let quick = std::env::var("EPSBAKE_BENCH_QUICK").is_ok_and(|v| v == "1");
-    let runs: usize = if quick {
-        1
-    } else {
-        std::env::var("EPSBAKE_BENCH_RUNS")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(3)
-    };
+    let common::Settings { quick, runs, json } = common::Settings::from_env(3);
     let args: Vec<String> = std::env::args().collect();
     let all = cases(root, quick);
     if let Some(i) = args
@@ -191,7 +173,6 @@ fn main() {
         println!("{}", run_case(name, path, *ground, runs, quick));
         return;
     }
-    let json = args.iter().any(|a| a == "--json");
     let exe = std::env::current_exe().expect("own path");
     if !json {
         println!(

@@ -5,16 +5,15 @@
 //! `cargo bench --bench bake [-- --json]`. `EPSBAKE_BENCH_RUNS` (default 7);
 //! `EPSBAKE_BENCH_QUICK=1`: one run on a small fixture only (CI smoke run).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use epsbake::geom::DVec3;
 use epsbake::{BakeOptions, NoProgress};
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+use common::median;
 
 struct Case {
     name: &'static str,
@@ -33,16 +32,7 @@ fn sun_options(dir: DVec3, subdivide: u32) -> BakeOptions {
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let quick = std::env::var("EPSBAKE_BENCH_QUICK").is_ok_and(|v| v == "1");
-    let runs: usize = if quick {
-        1
-    } else {
-        std::env::var("EPSBAKE_BENCH_RUNS")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(7)
-    };
-    let json = std::env::args().any(|a| a == "--json");
+    let common::Settings { quick, runs, json } = common::Settings::from_env(7);
     let sun = DVec3::new(0.3, -1.0, 0.2);
     let mut cases = vec![Case {
         name: "box_on_plane --subdivide 3",

@@ -176,16 +176,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
     let t0 = Instant::now();
     let plan = plan::run(scene, &lights, &opts.plan);
     let prepared = mesh::prepare(scene, tolerance.eps);
-    let mut occluder_triangles = Vec::new();
-    for &i in &plan.occluders {
-        let inst = &scene.instances[i];
-        occluder_triangles.extend(
-            inst.triangles
-                .iter()
-                .map(|t| t.map(|v| inst.positions[v as usize])),
-        );
-    }
-    let bvh = Bvh::build(&occluder_triangles);
+    let bvh = Bvh::build(&plan.occluder_triangles(scene));
     let prepare_s = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();

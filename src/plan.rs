@@ -75,6 +75,22 @@ pub struct Plan {
     pub posed_skipped: Vec<usize>,
 }
 
+impl Plan {
+    /// The occluders' triangles (world, origin-relative), in plan order: what shadow rays test.
+    pub fn occluder_triangles(&self, scene: &Scene) -> Vec<[glam::DVec3; 3]> {
+        let mut tris = Vec::new();
+        for &i in &self.occluders {
+            let inst = &scene.instances[i];
+            tris.extend(
+                inst.triangles
+                    .iter()
+                    .map(|t| t.map(|v| inst.positions[v as usize])),
+            );
+        }
+        tris
+    }
+}
+
 /// Nodes whose world transform an animation changes: targets of translation, rotation or
 /// scale channels, and everything below them. Read from the raw JSON, tolerating anything.
 pub fn animated_nodes(json: &serde_json::Value) -> Vec<bool> {

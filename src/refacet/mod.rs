@@ -9,7 +9,8 @@
 //! of the edge split it at the same points; [`refacet_face`] never adds a vertex on an edge
 //! that is not one of them (that would be a T-junction in the neighbour). Hence:
 //!
-//! * segments are clipped to the triangle (they may run outside by up to `merge_tol`);
+//! * segments are clipped to the triangle grown by `merge_tol / 2` (they may run outside
+//!   by up to `merge_tol`; along an edge, float positions often fall just outside);
 //! * an endpoint of a (clipped) segment within `merge_tol` of an edge's line *meets* that
 //!   edge: it snaps to the nearest corner or split of that edge within `merge_tol`; failing
 //!   that, to the nearest within `4·merge_tol` (counted in
@@ -17,18 +18,23 @@
 //!   [`RefacetError::MissingSplit`] naming the segment, the edge and the point;
 //! * a crossing of two segments within `merge_tol` of an edge snaps to a corner or split of
 //!   that edge within `merge_tol`, otherwise stays an interior point if it is strictly inside
-//!   the face, otherwise follows the endpoint rule.
+//!   the face, otherwise follows the endpoint rule;
+//! * a segment running along an edge follows that edge's corners and splits.
 //!
-//! Inside the face: all crossings are computed here (exact orientation signs from
-//! [`orient2d`], intersection points in f64, broad phase on a uniform grid); points closer
-//! than `merge_tol` are merged (union-find; a cluster becomes its member nearest the
-//! coordinate-wise median, so dense fans are not pulled off-centre); segments are split at every
-//! point lying within `merge_tol` of them; sub-segments shorter than `merge_tol` are dropped.
-//! Moving points can make sub-segments cross again, so this repeats until no sub-segment
-//! crosses another and none passes within `merge_tol` of a vertex (a few rounds; capped at
-//! [`MAX_ROUNDS`]). Only then is spade used — insert every point, then each sub-segment with
-//! `try_add_constraint` — so spade never sees crossing constraints: a refusal would be counted
-//! in [`RefacetStats::constraints_refused`], never a panic. (spade's own
+//! Inside the face, all crossings are computed here: exact orientation signs from
+//! [`orient2d`], intersection points in f64, a uniform-grid broad phase (not all pairs).
+//! Points closer than `merge_tol` are merged (union-find; a cluster becomes its member
+//! nearest the coordinate-wise median, so a dense fan is not pulled off-centre). Each segment
+//! becomes a chain of nodes, split at every crossing and at every node within `merge_tol` of
+//! both the chain edge and the segment itself (the second condition keeps a chain from
+//! drifting, node by node, onto a nearly parallel neighbour). Moving points can make chain
+//! edges cross again, so this repeats — testing only what changed — until no two chain edges
+//! cross (a few rounds; capped at [`MAX_ROUNDS`]). Chain edges shorter than `merge_tol` are
+//! dropped. Only then is spade used: insert every point, constrain the boundary polygon, then
+//! each chain edge with `try_add_constraint`, and keep the triangles inside the polygon (a
+//! flood fill, so float positions of splits a hair off the edge line leave no slivers). spade
+//! never sees crossing constraints: a refusal would be counted in
+//! [`RefacetStats::constraints_refused`], never a panic. (spade's own
 //! `add_constraint_and_split` panics on fans of boundaries through one point.)
 //!
 //! `merge_tol` is a length in face-frame units; values below `1e-12 ×` the longest edge are
@@ -182,7 +188,8 @@ pub struct FaceOutput {
     /// smallest index.
     pub triangles: Vec<[u32; 3]>,
     /// Output edges (smaller index first) lying on input segments, with the segment's tag;
-    /// sorted, one entry per (edge, tag).
+    /// sorted, one entry per (edge, tag). A segment running along a face edge is reported
+    /// on those boundary edges.
     pub constrained: Vec<([u32; 2], u32)>,
 }
 
@@ -197,7 +204,8 @@ pub struct RefacetStats {
     pub crossings: u64,
     /// Points (endpoints, crossings) merged into another point.
     pub points_merged: u64,
-    /// Endpoints snapped to a split or corner between 1 and 4 `merge_tol` away.
+    /// Endpoints (or crossings on the boundary) snapped to a split or corner between 1 and
+    /// 4 `merge_tol` away.
     pub endpoints_snapped_far: u64,
     /// Input segments shorter than `merge_tol` (or collapsing to one point).
     pub segments_dropped_short: u64,
@@ -210,6 +218,8 @@ pub struct RefacetStats {
     /// Faces that hit [`MAX_ROUNDS`].
     pub rounds_capped: u64,
     pub output_triangles: u64,
+    /// Faces whose segments were pulled inside after a missing split (set by the caller).
+    pub retried_inside: u64,
 }
 
 impl AddAssign for RefacetStats {
@@ -226,6 +236,7 @@ impl AddAssign for RefacetStats {
         self.rounds += o.rounds;
         self.rounds_capped += o.rounds_capped;
         self.output_triangles += o.output_triangles;
+        self.retried_inside += o.retried_inside;
     }
 }
 

@@ -229,7 +229,31 @@ fn bake_instance(
                     })
                     .collect(),
             };
-            match refacet::refacet_face(&input, merge_tol, &mut rstats) {
+            let mut result = refacet::refacet_face(&input, merge_tol, &mut rstats);
+            if let Err(refacet::RefacetError::MissingSplit { .. }) = result {
+                // A boundary reaching an edge where the neighbour has no split (a visibility
+                // gap, not yet understood in every case): end every segment a few merge
+                // tolerances inside the face instead. No crack or T-junction can result;
+                // the boundary stops short of the edge by that much.
+                rstats.retried_inside += 1;
+                let centroid = (input.corners[0] + input.corners[1] + input.corners[2]) / 3.0;
+                let pull = |p: glam::DVec2| {
+                    let d = centroid - p;
+                    let len = d.length();
+                    if len > 8.0 * merge_tol {
+                        p + d * (4.0 * merge_tol / len)
+                    } else {
+                        p
+                    }
+                };
+                let mut inside = input.clone();
+                for seg in &mut inside.segments {
+                    seg.a = pull(seg.a);
+                    seg.b = pull(seg.b);
+                }
+                result = refacet::refacet_face(&inside, merge_tol, &mut rstats);
+            }
+            match result {
                 Ok(out) => {
                     faces_split += (out.triangles.len() > 1) as u64;
                     pieces = Some(out);

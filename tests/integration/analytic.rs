@@ -13,16 +13,7 @@ fn check(path: &std::path::Path, points: usize) -> epsbake::reference::truth::Er
         ..Default::default()
     };
     let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
-    let mut tris = Vec::new();
-    for &i in &bake.plan.occluders {
-        let inst = &scene.instances[i];
-        tris.extend(
-            inst.triangles
-                .iter()
-                .map(|t| t.map(|v| inst.positions[v as usize])),
-        );
-    }
-    let bvh = Bvh::build(&tris);
+    let bvh = Bvh::build(&bake.plan.occluder_triangles(&scene));
     let guard = 3.0 * bake.tolerance.eps;
     epsbake::reference::truth::compare(
         &scene,
