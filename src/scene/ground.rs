@@ -9,6 +9,9 @@ use super::{load_file, LoadError, Scene};
 /// The node and mesh name of the added ground.
 pub const GROUND_NAME: &str = "epsbake_ground";
 
+/// Quads along each side of the ground.
+pub const GRID: usize = 8;
+
 /// Adds a ground square at the lowest point of the scene's bounds, centred under it, `size`
 /// times as wide as the scene's larger horizontal extent (Y is up).
 pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
@@ -18,22 +21,34 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
     let c = (lo + hi) * 0.5;
     let half = 0.5 * size * (hi.x - lo.x).max(hi.z - lo.z).max(f64::MIN_POSITIVE);
     let y = lo.y;
-    let corners = [
-        [c.x - half, y, c.z - half],
-        [c.x + half, y, c.z - half],
-        [c.x + half, y, c.z + half],
-        [c.x - half, y, c.z + half],
-    ];
-    let mut bytes = Vec::with_capacity(72);
+    // A grid rather than two triangles, as a real ground would be: shadows then split
+    // many small faces instead of one huge one.
+    let n = GRID;
+    let mut corners = Vec::with_capacity((n + 1) * (n + 1));
+    for j in 0..=n {
+        for i in 0..=n {
+            let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+            corners.push([c.x - half + 2.0 * half * u, y, c.z - half + 2.0 * half * v]);
+        }
+    }
+    let mut bytes = Vec::with_capacity(corners.len() * 12 + n * n * 24);
     for p in &corners {
         for v in p {
             bytes.extend_from_slice(&(*v as f32).to_le_bytes());
         }
     }
+    let position_bytes = bytes.len();
     // Counter-clockwise seen from above (+Y): the ground faces up.
-    for i in [0u32, 2, 1, 0, 3, 2] {
-        bytes.extend_from_slice(&i.to_le_bytes());
+    for j in 0..n {
+        for i in 0..n {
+            let a = (j * (n + 1) + i) as u32;
+            let (b, c, d) = (a + 1, a + (n + 1) as u32 + 1, a + (n + 1) as u32);
+            for idx in [a, c, b, a, d, c] {
+                bytes.extend_from_slice(&idx.to_le_bytes());
+            }
+        }
     }
+    let index_count = 6 * n * n;
     let f32s = |i: usize| corners.iter().map(move |p| p[i] as f32);
     let min: Vec<f32> = (0..3)
         .map(|i| f32s(i).fold(f32::INFINITY, f32::min))
@@ -55,22 +70,22 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
     let pos_view = push(
         root,
         "bufferViews",
-        json!({"buffer": buffer, "byteOffset": 0, "byteLength": 48}),
+        json!({"buffer": buffer, "byteOffset": 0, "byteLength": position_bytes}),
     );
     let idx_view = push(
         root,
         "bufferViews",
-        json!({"buffer": buffer, "byteOffset": 48, "byteLength": 24}),
+        json!({"buffer": buffer, "byteOffset": position_bytes, "byteLength": index_count * 4}),
     );
     let pos = push(
         root,
         "accessors",
-        json!({"bufferView": pos_view, "componentType": 5126, "count": 4, "type": "VEC3", "min": min, "max": max}),
+        json!({"bufferView": pos_view, "componentType": 5126, "count": corners.len(), "type": "VEC3", "min": min, "max": max}),
     );
     let idx = push(
         root,
         "accessors",
-        json!({"bufferView": idx_view, "componentType": 5125, "count": 6, "type": "SCALAR"}),
+        json!({"bufferView": idx_view, "componentType": 5125, "count": index_count, "type": "SCALAR"}),
     );
     let mesh = push(
         root,
