@@ -131,3 +131,58 @@ fn real_assets_on_a_ground_plane_validate() {
         assert_eq!(r.errors, 0, "{}: {:?}", f.display(), r.messages);
     }
 }
+
+/// Total length of welded boundary edges and the non-manifold edge count, over all
+/// instances.
+fn open_edges(path: &std::path::Path) -> (f64, usize, usize) {
+    let scene = epsbake::scene::load(path).unwrap();
+    let eps = epsbake::geom::Tolerance::resolve(Default::default(), scene.bounds.diagonal()).eps;
+    let p = epsbake::mesh::prepare(&scene, eps * 0.01);
+    let mut length = 0.0;
+    for m in &p.instances {
+        for (e, edge) in m.topology.edges.iter().enumerate() {
+            if m.topology.faces_of_edge(e as u32).len() == 1 {
+                let [a, b] = edge.v.map(|v| m.weld.positions[v as usize]);
+                length += (b - a).length();
+            }
+        }
+    }
+    (length, p.summary.nonmanifold_edges, p.summary.triangles)
+}
+
+#[test]
+fn refacetized_output_has_no_cracks() {
+    // Splitting faces must not open the mesh: a crack or T-junction would turn interior
+    // edges into boundary, so the welded boundary's total length and the non-manifold edges
+    // of the output are those of the input (splitting a boundary edge keeps its length).
+    let dir = tempdir();
+    for name in [
+        "box_on_plane.glb",
+        "box_on_plane_soup.glb",
+        "box_resting.glb",
+        "intersecting_boxes.glb",
+        "cube_of_cubes_4.glb",
+        "coplanar_quads.glb",
+        "collinear_leaves.glb",
+        "fine_sphere.glb",
+    ] {
+        let out = dir.path().join(name);
+        epsbake_ok(&[
+            "bake",
+            s(&fixture(name)),
+            "-o",
+            s(&out),
+            "--method",
+            "analytic",
+            "-q",
+        ]);
+        let (bi, ni, ti) = open_edges(&fixture(name));
+        let (bo, no, to) = open_edges(&out);
+        assert!(to > ti, "{name}: faces were split");
+        assert!(
+            (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+            "{name}: boundary length {bi} → {bo}"
+        );
+        assert_eq!(no, ni, "{name}: non-manifold edges");
+    }
+}
