@@ -14,6 +14,9 @@ use crate::scene::{Light, Scene};
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct ErrorReport {
     pub points: usize,
+    /// Points the light cannot reach even unoccluded (outside a spot cone, behind an area
+    /// light, edge-on): their value is a convention, not a measurement, so they are left out.
+    pub unlit_points: usize,
     pub mean_abs_error: f64,
     pub p95_abs_error: f64,
     pub max_abs_error: f64,
@@ -95,17 +98,24 @@ pub fn compare(
         let pos = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
         let baked_value = v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
         let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
-        let at = |q: DVec3| {
+        let irradiance_at = |q: DVec3| {
             let point = ReceiverPoint {
                 position: q,
                 normal,
                 oriented: false,
             };
-            let (irr, away) =
-                sampler.irradiance(&point, the_light, SplitMix64::seed_from(&[seed, k as u64]));
+            sampler.irradiance(&point, the_light, SplitMix64::seed_from(&[seed, k as u64]))
+        };
+        let at = |q: DVec3| {
+            let (irr, away) = irradiance_at(q);
             irr.visibility(away)
         };
-        let truth = at(pos);
+        let (irr, away) = irradiance_at(pos);
+        if irr.unoccluded <= 0.0 {
+            report.unlit_points += 1;
+            continue;
+        }
+        let truth = irr.visibility(away);
         let err = (baked_value - truth).abs();
         errors.push(err);
         let misclassified = (baked_value >= 0.5) != (truth >= 0.5);
@@ -137,10 +147,14 @@ pub fn compare(
         }
     }
     errors.sort_by(f64::total_cmp);
-    report.points = n;
-    report.mean_abs_error = errors.iter().sum::<f64>() / n as f64;
-    report.p95_abs_error = errors[(n * 95 / 100).min(n - 1)];
-    report.max_abs_error = errors[n - 1];
-    report.misclassified_area = wrong as f64 / n as f64;
+    let m = errors.len();
+    report.points = m;
+    if m == 0 {
+        return report;
+    }
+    report.mean_abs_error = errors.iter().sum::<f64>() / m as f64;
+    report.p95_abs_error = errors[(m * 95 / 100).min(m - 1)];
+    report.max_abs_error = errors[m - 1];
+    report.misclassified_area = wrong as f64 / m as f64;
     report
 }

@@ -356,12 +356,33 @@ fn plane_segment(
     if ends.len() != 2 {
         return None;
     }
-    let q = [
+    let mut q = [
         frame.to_2d(ends[0].position()),
         frame.to_2d(ends[1].position()),
     ];
     if q[0] == q[1] {
         return None;
+    }
+    let mut ends = ends;
+    // A point light's lines through the edge leave it forwards only: the part of a segment
+    // behind the light (beyond the line through it across the pencil) is on none of them,
+    // and there the line parameter s would wrap around. Keep the part in front.
+    if frame.parallel_dir.is_none() {
+        let m = frame.a2.normalize_or_zero() + frame.b2.normalize_or_zero();
+        let front = |x: DVec2| x.dot(m);
+        let (f0, f1) = (front(q[0]), front(q[1]));
+        let min_front = eps.max(1e-12 * (frame.a2.length() + frame.b2.length()));
+        if f0 <= min_front && f1 <= min_front {
+            return None;
+        }
+        if f0 <= min_front || f1 <= min_front {
+            let (behind, ahead) = if f0 <= min_front { (0, 1) } else { (1, 0) };
+            let t = (front(q[ahead]) - min_front) / (front(q[ahead]) - front(q[behind]));
+            let p3 =
+                ends[ahead].position() + (ends[behind].position() - ends[ahead].position()) * t;
+            q[behind] = q[ahead] + (q[behind] - q[ahead]) * t;
+            ends[behind] = TracePoint::Interior(p3);
+        }
     }
     let s0 = frame.s_of(q[0])?;
     let s1 = frame.s_of(q[1])?;

@@ -7,6 +7,14 @@ use epsbake::{BakeOptions, Method, NoProgress};
 use crate::util::*;
 
 fn check(path: &std::path::Path, points: usize) -> epsbake::reference::truth::ErrorReport {
+    check_light(path, points, 0)
+}
+
+fn check_light(
+    path: &std::path::Path,
+    points: usize,
+    light: usize,
+) -> epsbake::reference::truth::ErrorReport {
     let scene = epsbake::scene::load(path).expect("load");
     let opts = BakeOptions {
         method: Method::Analytic,
@@ -19,7 +27,7 @@ fn check(path: &std::path::Path, points: usize) -> epsbake::reference::truth::Er
         &scene,
         &bake.primitives,
         &bake.lights,
-        0,
+        light,
         &bvh,
         &bake.tolerance,
         64,
@@ -185,4 +193,27 @@ fn refacetized_output_has_no_cracks() {
         );
         assert_eq!(no, ni, "{name}: non-manifold edges");
     }
+}
+
+/// Light `l` of the Blender export with a spot light and a point light over a plane and a
+/// sphere, against the truth.
+fn metallic_sphere_light(l: usize) {
+    let path = shared_scene("blenderio-05_metallic_sphere_light/05_metallic_sphere_light.glb");
+    // The spot's cone is narrow (20°): most points are outside it, and left out.
+    let r = check_light(&path, 20_000, l);
+    eprintln!("light {l}: {r:?}");
+    assert_eq!(r.misclassified_far, 0, "light {l}: {r:?}");
+    assert!(r.far_points > 300, "light {l}: {r:?}");
+}
+
+#[test]
+fn spot_light_is_classified_correctly() {
+    metallic_sphere_light(0);
+}
+
+#[test]
+#[ignore = "issue 3, open: a point light one unit over a 20 m plane (grazing lines) leaves 6% \
+            of the plane misclassified: the far ends of the sphere's shadow boundaries are lost"]
+fn point_light_is_classified_correctly() {
+    metallic_sphere_light(1);
 }
