@@ -363,7 +363,6 @@ fn plane_segment(
     if q[0] == q[1] {
         return None;
     }
-    let mut ends = ends;
     // A point light's lines through the edge leave it forwards only: the part of a segment
     // behind the light (beyond the line through it across the pencil) is on none of them,
     // and there the line parameter s would wrap around. Keep the part in front.
