@@ -363,12 +363,14 @@ fn plane_segment(
     if q[0] == q[1] {
         return None;
     }
-    // A point light's lines through the edge leave it forwards only: the part of a segment
-    // behind the light (beyond the line through it across the pencil) is on none of them,
-    // and there the line parameter s would wrap around. Keep the part in front.
+    // A point light's lines through the edge leave it forwards only: they lie in the
+    // half-plane beyond the line through the light parallel to the edge (where the line
+    // parameter s is continuous; across that line it jumps through infinity). Keep the part
+    // of the segment inside it.
     if frame.parallel_dir.is_none() {
-        let m = frame.a2.normalize_or_zero() + frame.b2.normalize_or_zero();
-        let front = |x: DVec2| x.dot(m);
+        let e = frame.b2 - frame.a2;
+        let sigma = cross(e, frame.a2).signum() / e.length();
+        let front = |x: DVec2| sigma * cross(e, x);
         let (f0, f1) = (front(q[0]), front(q[1]));
         let min_front = eps.max(1e-12 * (frame.a2.length() + frame.b2.length()));
         if f0 <= min_front && f1 <= min_front {

@@ -212,8 +212,6 @@ fn spot_light_is_classified_correctly() {
 }
 
 #[test]
-#[ignore = "issue 3, open: a point light one unit over a 20 m plane (grazing lines) leaves 6% \
-            of the plane misclassified: the far ends of the sphere's shadow boundaries are lost"]
 fn point_light_is_classified_correctly() {
     metallic_sphere_light(1);
 }
