@@ -67,11 +67,15 @@ fn cases(root: &Path, quick: bool) -> Vec<(&'static str, PathBuf, bool)> {
     v
 }
 
-fn error_of(scene: &Scene, bake: &epsbake::Bake) -> ErrorReport {
+fn error_of(
+    scene: &Scene,
+    bake: &epsbake::Bake,
+    primitives: &[epsbake::baked::BakedPrimitive],
+) -> ErrorReport {
     let bvh = Bvh::build(&bake.plan.occluder_triangles(scene));
     compare(
         scene,
-        &bake.primitives,
+        primitives,
         &bake.lights,
         0,
         &bvh,
@@ -119,7 +123,26 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
     let bake = bake.expect("one run");
     let analytic_s = median(times);
     let stats = bake.analytic.expect("analytic stats");
-    let err = error_of(&scene, &bake);
+    let err = error_of(&scene, &bake, &bake.primitives);
+    // The same, per receiving node (the asset and the ground separately).
+    let mut per_receiver = serde_json::Map::new();
+    let mut names: Vec<&str> = bake
+        .primitives
+        .iter()
+        .map(|b| scene.instances[b.instance].node_name.as_str())
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    for name in names {
+        let prims: Vec<_> = bake
+            .primitives
+            .iter()
+            .filter(|b| scene.instances[b.instance].node_name == name)
+            .cloned()
+            .collect();
+        let e = error_of(&scene, &bake, &prims);
+        per_receiver.insert(name.to_string(), serde_json::json!(e.mean_abs_error));
+    }
     let out_tris = output_triangles(&scene, &bake);
     let peak = peak_rss_kib();
 
@@ -132,7 +155,7 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         let t = Instant::now();
         let b = epsbake::bake(&scene, &opts, &NoProgress).expect("sampled bake");
         let s = t.elapsed().as_secs_f64();
-        let e = error_of(&scene, &b);
+        let e = error_of(&scene, &b, &b.primitives);
         let tris = output_triangles(&scene, &b);
         sampled.push(
             serde_json::json!({"subdivide": level, "time_s": s, "mean_abs_error": e.mean_abs_error,
@@ -153,6 +176,7 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         "mean_abs_error": err.mean_abs_error, "p95_abs_error": err.p95_abs_error,
         "misclassified_area": err.misclassified_area, "misclassified_far": err.misclassified_far,
         "far_points": err.far_points, "peak_rss_kib": peak,
+        "mean_abs_error_per_receiver": per_receiver,
         "peak_bytes_per_input_triangle": peak as f64 * 1024.0 / input_tris as f64,
         "sampled": sampled,
     })
