@@ -215,3 +215,63 @@ fn spot_light_is_classified_correctly() {
 fn point_light_is_classified_correctly() {
     metallic_sphere_light(1);
 }
+
+#[test]
+fn shuffled_triangles_bake_the_same_shadows() {
+    // Order independence: the same faces in another order give the same output size and
+    // no misclassified point.
+    for name in [
+        "box_on_plane.glb",
+        "intersecting_boxes.glb",
+        "cube_of_cubes_4.glb",
+    ] {
+        let scene = epsbake::scene::load(&fixture(name)).unwrap();
+        let mut shuffled = scene.clone();
+        let mut rng = epsbake::geom::rng::SplitMix64::new(99);
+        for inst in &mut shuffled.instances {
+            for i in (1..inst.triangles.len()).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                inst.triangles.swap(i, j);
+            }
+            // Rotate each triangle's corners too (same winding).
+            for t in &mut inst.triangles {
+                t.rotate_left((rng.next_u64() % 3) as usize);
+            }
+        }
+        let opts = BakeOptions {
+            method: Method::Analytic,
+            ..Default::default()
+        };
+        let count = |scene: &epsbake::scene::Scene| {
+            let bake = epsbake::bake(scene, &opts, &NoProgress).unwrap();
+            let tris: usize = bake
+                .primitives
+                .iter()
+                .map(|b| match &b.geometry {
+                    epsbake::baked::BakedGeometry::Original { .. } => {
+                        scene.instances[b.instance].triangles.len()
+                    }
+                    epsbake::baked::BakedGeometry::Refaceted { triangles, .. } => triangles.len(),
+                })
+                .sum();
+            let bvh = Bvh::build(&bake.plan.occluder_triangles(scene));
+            let r = epsbake::reference::truth::compare(
+                scene,
+                &bake.primitives,
+                &bake.lights,
+                0,
+                &bvh,
+                &bake.tolerance,
+                64,
+                4000,
+                3.0 * bake.tolerance.eps,
+                5,
+            );
+            (tris, r.misclassified_far)
+        };
+        let (a, wrong_a) = count(&scene);
+        let (b, wrong_b) = count(&shuffled);
+        assert_eq!((wrong_a, wrong_b), (0, 0), "{name}");
+        assert_eq!(a, b, "{name}: output triangles, in order and shuffled");
+    }
+}
