@@ -198,7 +198,8 @@ fn bake_instance(
         let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
         for k in 0..3 {
             let (a, b) = (welded[k], welded[(k + 1) % 3]);
-            let Some(edge) = mesh.topology.find_edge(a.min(b), a.max(b)) else {
+            let edge = mesh.topology.face_edges[f][k];
+            let Some(edge) = Some(edge).filter(|&e| e != crate::mesh::NONE && a != b) else {
                 continue;
             };
             if let Some(ts) = splits.get(&(index as u32, edge)) {

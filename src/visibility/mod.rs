@@ -201,7 +201,9 @@ impl<'a> SceneFaces<'a> {
             mesh.weld.positions[hi as usize],
         );
         let pos = plo + (phi - plo) * t;
-        match mesh.topology.find_edge(lo, hi) {
+        let r = self.faces[f as usize];
+        match Some(mesh.topology.face_edges[r.face as usize][k]).filter(|&e| e != crate::mesh::NONE)
+        {
             Some(edge) => TracePoint::Edge {
                 instance,
                 edge,
