@@ -106,8 +106,7 @@ pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint
         if hi.0 .0 - lo.0 .0 <= eps {
             continue;
         }
-        let point = |(t, k, p): (f64, usize, DVec3), on_receiver_edge: bool| -> TracePoint {
-            let _ = t;
+        let point = |(_, k, p): (f64, usize, DVec3), on_receiver_edge: bool| -> TracePoint {
             if on_receiver_edge {
                 faces.edge_point(g, k, dr[k], dr[(k + 1) % 3])
             } else {
