@@ -113,8 +113,10 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         ..Default::default()
     };
     let mut times = Vec::new();
-    let mut bake = None;
+    let mut bake: Option<epsbake::Bake> = None;
     for _ in 0..runs {
+        // Drop the previous run's result first, so the peak is that of one bake.
+        drop(bake.take());
         let t = Instant::now();
         let b = epsbake::bake(&scene, &opts, &NoProgress).expect("analytic bake");
         times.push(t.elapsed().as_secs_f64());
@@ -123,6 +125,8 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
     let bake = bake.expect("one run");
     let analytic_s = median(times);
     let stats = bake.analytic.expect("analytic stats");
+    // Before the truth comparison, which builds structures of its own.
+    let peak = peak_rss_kib();
     let err = error_of(&scene, &bake, &bake.primitives);
     // The same, per receiving node (the asset and the ground separately).
     let mut per_receiver = serde_json::Map::new();
@@ -144,7 +148,6 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         per_receiver.insert(name.to_string(), serde_json::json!(e.mean_abs_error));
     }
     let out_tris = output_triangles(&scene, &bake);
-    let peak = peak_rss_kib();
 
     // The sampled bake at increasing subdivision, until it is as accurate as the analytic.
     opts.method = Method::Sampled;
