@@ -51,7 +51,7 @@ struct Chain {
     nodes: Vec<u32>,
 }
 
-fn dist_to_segment(p: DVec2, [a, b]: [DVec2; 2]) -> f64 {
+pub(super) fn dist_to_segment(p: DVec2, [a, b]: [DVec2; 2]) -> f64 {
     let d = b - a;
     let l2 = d.length_squared();
     let t = if l2 > 0.0 {

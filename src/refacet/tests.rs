@@ -36,17 +36,6 @@ fn run(input: &FaceInput, tol: f64) -> (FaceOutput, RefacetStats) {
     (out, stats)
 }
 
-fn dist_to_segment(p: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let d = b - a;
-    let l2 = d.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + d * t - p).length()
-}
-
 /// Every invariant of the output; panics with a message.
 fn check(input: &FaceInput, tol: f64, out: &FaceOutput, stats: &RefacetStats) {
     let c = input.corners;
@@ -148,7 +137,7 @@ fn check(input: &FaceInput, tol: f64, out: &FaceOutput, stats: &RefacetStats) {
             let p = s.a + (s.b - s.a) * f;
             let d = edges
                 .iter()
-                .map(|&(a, b)| dist_to_segment(p, a, b))
+                .map(|&(a, b)| super::arrange::dist_to_segment(p, [a, b]))
                 .fold(f64::INFINITY, f64::min);
             assert!(
                 d <= 5.0 * tol,
