@@ -135,9 +135,7 @@ fn real_assets_on_a_ground_plane_validate() {
         outs.push(out);
     }
     let files: Vec<&std::path::Path> = outs.iter().map(|p| p.as_path()).collect();
-    for (r, f) in validate(&files).iter().zip(&files) {
-        assert_eq!(r.errors, 0, "{}: {:?}", f.display(), r.messages);
-    }
+    assert_valid(&files);
 }
 
 /// Total length of welded boundary edges and the non-manifold edge count, over all

@@ -69,8 +69,7 @@ fn analytic_bake_reports_the_table_1_columns() {
     }
     assert!(report["analytic"]["faces_split"].as_u64().unwrap() > 0);
     assert_eq!(report["analytic"]["faces_refacet_failed"], 0);
-    let r = validate(&[&out]);
-    assert_eq!(r[0].errors, 0, "{:?}", r[0].messages);
+    assert_valid(&[&out]);
 }
 
 #[test]

@@ -131,8 +131,7 @@ fn gltf_output_with_sibling_bin_validates() {
         &out,
     );
     assert!(dir.path().join("dandelion baked.bin").exists());
-    let r = validate(&[&out]);
-    assert_eq!(r[0].errors, 0, "{:?}", r[0].messages);
+    assert_valid(&[&out]);
     assert!(only_files(
         dir.path(),
         &["dandelion baked.gltf", "dandelion baked.bin"]
@@ -205,9 +204,7 @@ fn subdivided_outputs_validate_and_keep_their_attributes() {
         outputs.push(out);
     }
     let files: Vec<&Path> = outputs.iter().map(|p| p.as_path()).collect();
-    for (r, f) in validate(&files).iter().zip(&files) {
-        assert_eq!(r.errors, 0, "{}: {:?}", f.display(), r.messages);
-    }
+    assert_valid(&files);
     // Every input vertex (position, UV) survives at a corner of the subdivision, and the new
     // UVs lie within the range of the old ones.
     let uv_in = attribute(

@@ -87,6 +87,13 @@ pub fn validate(files: &[&Path]) -> Vec<Validation> {
         .collect()
 }
 
+/// Asserts that the validator reports no error for any of `files`.
+pub fn assert_valid(files: &[&Path]) {
+    for (r, f) in validate(files).iter().zip(files) {
+        assert_eq!(r.errors, 0, "{}: {:?}", f.display(), r.messages);
+    }
+}
+
 /// Triangles over all instances, as epsbake's loader sees them.
 pub fn triangle_count(path: &Path) -> usize {
     let scene = epsbake::scene::load(path).expect("load");
