@@ -14,6 +14,7 @@ pub mod info;
 pub mod mesh;
 pub mod output;
 pub mod plan;
+pub mod preview;
 pub mod refacet;
 pub mod reference;
 pub mod scene;

@@ -29,6 +29,56 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render a (baked) file to PNG, shaded by COLOR_0: see the shadows without an engine.
+    Preview(PreviewArgs),
+}
+
+#[derive(clap::Args)]
+struct PreviewArgs {
+    /// Input .gltf or .glb (usually a bake's output).
+    input: PathBuf,
+    /// Output .png [default: the input's path with .png].
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// View: eye=X,Y,Z,target=X,Y,Z,up=X,Y,Z,fov=DEG (world units; every key optional)
+    /// [default: the file's first camera node, else a view framing the scene].
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    camera: Option<String>,
+    #[arg(long, default_value_t = 800)]
+    width: u32,
+    #[arg(long, default_value_t = 600)]
+    height: u32,
+    /// Draw the triangle edges (the re-facetization along shadow boundaries).
+    #[arg(long)]
+    edges: bool,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn preview(args: PreviewArgs) -> Result<(), String> {
+    let opts = epsbake::preview::PreviewOptions {
+        width: args.width,
+        height: args.height,
+        camera: args
+            .camera
+            .as_deref()
+            .map(epsbake::preview::CameraSpec::parse)
+            .transpose()?,
+        edges: args.edges,
+    };
+    let output = args
+        .output
+        .unwrap_or_else(|| epsbake::preview::default_output(&args.input));
+    let report =
+        epsbake::preview::preview_file(&args.input, &output, &opts).map_err(|e| e.to_string())?;
+    if !args.quiet {
+        eprintln!(
+            "{}: {}×{}, {} triangles, {}",
+            report.output, report.width, report.height, report.triangles, report.view
+        );
+    }
+    Ok(())
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -191,6 +241,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake(args) => bake(args),
+        Command::Preview(args) => preview(args),
         Command::Info { input, json } => epsbake::info::info(&input, EpsilonSpec::default())
             .map_err(|e| e.to_string())
             .and_then(|report| {

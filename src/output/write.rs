@@ -504,7 +504,7 @@ fn mime_of(uri: &str, bytes: &[u8]) -> &'static str {
 
 /// Writes every (path, bytes) to a temporary file beside it, then renames them in order; on
 /// any failure the temporaries are removed and no output is left.
-fn write_atomic(output: &Path, files: &[(&Path, &[u8])]) -> Result<(), WriteError> {
+pub fn write_atomic(output: &Path, files: &[(&Path, &[u8])]) -> Result<(), WriteError> {
     let mut temps: Vec<(PathBuf, &Path)> = Vec::new();
     let cleanup = |temps: &[(PathBuf, &Path)]| {
         for (t, _) in temps {
