@@ -19,6 +19,7 @@ pub mod refacet;
 pub mod reference;
 pub mod scene;
 pub mod shade;
+pub mod sweep;
 pub mod visibility;
 
 use std::path::{Path, PathBuf};

@@ -29,6 +29,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure what each ε / subdivision costs and gains against a sampled ground truth.
+    Sweep(SweepArgs),
     /// Render a (baked) file to PNG, shaded by COLOR_0: see the shadows without an engine.
     Preview(PreviewArgs),
 }
@@ -54,6 +56,138 @@ struct PreviewArgs {
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Input .gltf or .glb.
+    input: PathBuf,
+    /// Output directory [default: INPUT's stem + "_sweep"].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Analytic bakes at these ε (fractions of the scene diagonal).
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        default_value = "1e-5,1e-4,1e-3"
+    )]
+    epsilon_rel: Vec<f64>,
+    /// Sampled baseline bakes at these --subdivide levels.
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        default_value = "0,1,2"
+    )]
+    subdivide_levels: Vec<u32>,
+    /// Truth: random points on the receivers (drawn once, same for every setting).
+    #[arg(long, value_name = "N", default_value_t = 20_000)]
+    truth_points: usize,
+    /// Truth: rays per point for area lights.
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    truth_rays: u32,
+    /// Truth: the seed of the points.
+    #[arg(long, value_name = "N", default_value_t = 7)]
+    seed: u64,
+    /// Error-map resolution: at most this many cells (0: no error maps).
+    #[arg(long, value_name = "N", default_value_t = 40_000)]
+    map_cells: usize,
+    /// As `bake`.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    sun: Vec<String>,
+    #[arg(long)]
+    no_scene_lights: bool,
+    /// Sampled bakes, area lights: rays per vertex.
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    samples: u32,
+    #[arg(long, value_name = "GLOB")]
+    receivers: Option<String>,
+    #[arg(long, value_name = "GLOB")]
+    occluders: Option<String>,
+    #[arg(long)]
+    one_sided: bool,
+    #[arg(long, value_name = "SCALE", num_args = 0..=1, default_missing_value = "3")]
+    ground_plane: Option<f64>,
+    #[arg(long)]
+    include_animated: bool,
+    /// Print sweep.json on stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    #[arg(short, long)]
+    quiet: bool,
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+}
+
+fn sweep(args: SweepArgs) -> Result<(), String> {
+    let mut bake = BakeOptions {
+        suns: args
+            .sun
+            .iter()
+            .map(|s| parse_vec3(s))
+            .collect::<Result<Vec<_>, _>>()?,
+        scene_lights: !args.no_scene_lights,
+        ground_plane: args.ground_plane.unwrap_or(0.0),
+        ..Default::default()
+    };
+    bake.sampled.samples = args.samples;
+    bake.sampled.one_sided = args.one_sided;
+    bake.plan.receivers = args.receivers.as_deref().map(NameGlob::new);
+    bake.plan.occluders = args.occluders.as_deref().map(NameGlob::new);
+    bake.plan.include_animated = args.include_animated;
+    let opts = epsbake::sweep::SweepOptions {
+        bake,
+        epsilon_rel: args.epsilon_rel,
+        subdivide_levels: args.subdivide_levels,
+        truth: epsbake::sweep::truth::TruthSettings {
+            points: args.truth_points,
+            rays: args.truth_rays,
+            seed: args.seed,
+        },
+        map_cells: args.map_cells,
+        ..Default::default()
+    };
+    let out = args.out.unwrap_or_else(|| {
+        let stem = args.input.file_stem().unwrap_or_default().to_string_lossy();
+        args.input.with_file_name(format!("{stem}_sweep"))
+    });
+    let table = !args.quiet && !args.json;
+    if table {
+        eprintln!("{}", epsbake::sweep::table_header());
+    }
+    let run = || {
+        let mut each = |r: &epsbake::sweep::SettingResult| {
+            if table {
+                eprintln!("{}", epsbake::sweep::table_row(r));
+            }
+        };
+        epsbake::sweep::sweep_file(&args.input, &out, &opts, &mut each)
+    };
+    let report = match args.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| format!("--threads {n}: {e}"))?
+            .install(run),
+        None => run(),
+    }
+    .map_err(|e| e.to_string())?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+        );
+    } else if !args.quiet {
+        eprintln!(
+            "truth: {} points ({} unlit), {} rays per point for area lights; written to {}",
+            report.truth_points,
+            report.truth_unlit_points,
+            report.truth_rays,
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 fn preview(args: PreviewArgs) -> Result<(), String> {
@@ -242,6 +376,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(args) => bake(args),
         Command::Preview(args) => preview(args),
+        Command::Sweep(args) => sweep(args),
         Command::Info { input, json } => epsbake::info::info(&input, EpsilonSpec::default())
             .map_err(|e| e.to_string())
             .and_then(|report| {

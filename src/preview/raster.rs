@@ -27,13 +27,17 @@ impl Image {
         [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
     }
 
-    /// The image as PNG bytes (8-bit RGB, default compression: deterministic).
+    /// The image as PNG bytes (8-bit RGB; deterministic).
     pub fn to_png(&self) -> Result<Vec<u8>, String> {
         let mut out = Vec::new();
         {
             let mut encoder = png::Encoder::new(&mut out, self.width, self.height);
             encoder.set_color(png::ColorType::Rgb);
             encoder.set_depth(png::BitDepth::Eight);
+            // Renders and plots are flat areas: the best zlib level with adaptive filters
+            // makes them several times smaller (still deterministic).
+            encoder.set_compression(png::Compression::Best);
+            encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
             let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
             writer
                 .write_image_data(&self.rgb)
