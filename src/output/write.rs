@@ -14,7 +14,9 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Map, Value};
 
 use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
-use crate::scene::{read_accessor, uri_file_path, AccessorData, LoadError, Scene};
+use crate::scene::{
+    read_accessor, read_regular_file, uri_file_path, AccessorData, LoadError, Scene,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
@@ -330,7 +332,7 @@ pub fn write(
             let Some(path) = uri_file_path(&input_dir, &uri) else {
                 continue;
             };
-            match fs::read(&path) {
+            match read_regular_file(&path, None) {
                 Ok(bytes) => {
                     let mime = mime_of(&uri, &bytes);
                     let view = builder.view(&bytes, None);
@@ -549,6 +551,24 @@ fn write_primitive(
 ) -> Result<Value, WriteError> {
     let file = &scene.file;
     let n = baked.geometry.vertex_count();
+    // Every attribute is read per source vertex: one element per POSITION element (the
+    // loader checks this; a mismatch here is an error, never an out-of-bounds index).
+    let sources = scene.instances[baked.instance].positions.len();
+    let read = |a: usize| -> Result<AccessorData, WriteError> {
+        let d = read_accessor(file, a)?;
+        if d.count != sources {
+            return Err(file
+                .error(
+                    file.accessor_element(a),
+                    format!(
+                        "has {} elements, but the primitive has {sources} vertices",
+                        d.count
+                    ),
+                )
+                .into());
+        }
+        Ok(d)
+    };
     let attributes: Vec<(String, usize)> = prim
         .get("attributes")
         .and_then(Value::as_object)
@@ -565,10 +585,7 @@ fn write_primitive(
         BakedGeometry::Original { .. } => {
             stats.primitives_extended += 1;
             match original_color {
-                Some(a) => {
-                    let d = read_accessor(file, a)?;
-                    rgba(&d)
-                }
+                Some(a) => rgba(&read(a)?),
                 None => vec![1.0; n * 4],
             }
         }
@@ -582,7 +599,7 @@ fn write_primitive(
                 if name.starts_with("_SHADOWMASK") {
                     continue;
                 }
-                let d = read_accessor(file, *acc)?;
+                let d = read(*acc)?;
                 let index = if name.starts_with("JOINTS_") {
                     let mut joints: Vec<u16> = Vec::with_capacity(vertices.len() * 4);
                     for r in vertices {
@@ -622,7 +639,7 @@ fn write_primitive(
                     if let Some(obj) = target.as_object_mut() {
                         for (_, v) in obj.iter_mut() {
                             if let Some(a) = accessor_index(v) {
-                                let d = read_accessor(file, a)?;
+                                let d = read(a)?;
                                 let values = interpolate(&d, vertices);
                                 *v = json!(builder.floats(&to_f32(&values), d.components, true));
                             }

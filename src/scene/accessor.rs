@@ -23,8 +23,10 @@ impl AccessorData {
 }
 
 /// The most values an accessor may hold that are not backed by buffer bytes (an accessor
-/// without `bufferView`, zeros plus sparse substitution): 2^27 values, 1 GiB of f64.
-pub const MAX_UNBACKED_VALUES: u64 = 1 << 27;
+/// without `bufferView`, zeros plus sparse substitution): 2^24 values (5.6 M VEC3
+/// elements), 128 MiB of f64. Backed accessors are bounded by the file's own size; this
+/// bounds what a few bytes of JSON can make the loader allocate.
+pub const MAX_UNBACKED_VALUES: u64 = 1 << 24;
 
 /// Decodes accessor `index` to f64: all component types, `normalized` dequantized per the
 /// glTF spec (`max(c/127, -1)`, `c/255`, `max(c/32767, -1)`, `c/65535`), non-normalized

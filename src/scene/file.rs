@@ -60,7 +60,7 @@ impl GltfFile {
     /// Reads and parses a `.gltf` or `.glb` file and resolves its buffers (GLB BIN chunk,
     /// `data:` URIs, external files relative to the file's directory).
     pub fn open(path: &Path) -> Result<GltfFile, LoadError> {
-        let bytes = std::fs::read(path).map_err(|e| LoadError {
+        let bytes = read_regular_file(path, None).map_err(|e| LoadError {
             file: path.to_path_buf(),
             element: "file".into(),
             problem: format!("cannot read: {e}"),
@@ -227,7 +227,8 @@ impl GltfFile {
                         self.error(&element, "the uri is not valid UTF-8 once percent-decoded")
                     })?;
                     let full = base.join(&rel);
-                    std::fs::read(&full).map_err(|e| {
+                    // At most byteLength bytes: a huge file (or /dev/zero) is not read whole.
+                    read_regular_file(&full, Some(buffer.byte_length.0)).map_err(|e| {
                         self.error(&element, format!("cannot read {}: {e}", full.display()))
                     })?
                 }
@@ -248,6 +249,27 @@ impl GltfFile {
         }
         Ok(out)
     }
+}
+
+/// Reads a regular file, at most `limit` bytes of it. Anything else (a directory, a FIFO
+/// that would block, a device such as `/dev/zero` that never ends) is an error, so that a
+/// URI cannot make the loader hang or exhaust memory.
+pub(crate) fn read_regular_file(path: &Path, limit: Option<u64>) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    // Checked before opening: opening a FIFO for reading blocks until a writer comes.
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other(
+            "not a regular file (a directory, device or pipe)",
+        ));
+    }
+    let file = std::fs::File::open(path)?;
+    let len = limit.map_or(meta.len(), |l| l.min(meta.len()));
+    // A capacity hint only (the file may change size while read), capped.
+    let mut data = Vec::with_capacity(len.min(1 << 28) as usize);
+    file.take(limit.unwrap_or(u64::MAX))
+        .read_to_end(&mut data)?;
+    Ok(data)
 }
 
 struct Glb<'a> {

@@ -15,7 +15,21 @@ pub const GRID: usize = 8;
 /// Adds a ground square at the lowest point of the scene's bounds, centred under it, `size`
 /// times as wide as the scene's larger horizontal extent (Y is up).
 pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
-    let mut file = scene.file;
+    let fail = |problem: String| LoadError {
+        file: scene.file.path.clone(),
+        element: "--ground-plane".into(),
+        problem,
+    };
+    if !(size.is_finite() && size > 0.0) {
+        return Err(fail(format!(
+            "scale {size}: must be a finite number greater than 0"
+        )));
+    }
+    if scene.bounds.is_empty() {
+        return Err(fail(
+            "the scene has no triangle geometry to put a ground under".into(),
+        ));
+    }
     let lo = scene.bounds.min + scene.origin;
     let hi = scene.bounds.max + scene.origin;
     let c = (lo + hi) * 0.5;
@@ -49,6 +63,16 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
         }
     }
     let index_count = 6 * n * n;
+    if corners.iter().flatten().any(|v| !(*v as f32).is_finite()) {
+        return Err(fail(format!(
+            "a ground {} wide at ({}, {}, {}) does not fit in f32 coordinates",
+            2.0 * half,
+            c.x,
+            y,
+            c.z
+        )));
+    }
+    let mut file = scene.file;
     let f32s = |i: usize| corners.iter().map(move |p| p[i] as f32);
     let min: Vec<f32> = (0..3)
         .map(|i| f32s(i).fold(f32::INFINITY, f32::min))
@@ -99,7 +123,26 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
         .and_then(|s| s.get(scene_index))
         .is_none()
     {
-        push(root, "scenes", json!({"nodes": []}));
+        // No scenes: the loader drew every parentless node. A scene made now must list
+        // them all, or the asset would vanish from its own bake behind the new ground.
+        let mut has_parent = vec![false; node];
+        for n in root["nodes"].as_array().into_iter().flatten() {
+            for c in n
+                .get("children")
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten()
+            {
+                if let Some(c) = c.as_u64().and_then(|c| has_parent.get_mut(c as usize)) {
+                    *c = true;
+                }
+            }
+        }
+        let roots: Vec<usize> = (0..node).filter(|&i| !has_parent[i]).collect();
+        let s = push(root, "scenes", json!({ "nodes": roots }));
+        if s != scene_index {
+            root["scene"] = json!(s);
+        }
     }
     let scene_nodes = &mut root["scenes"][scene_index]["nodes"];
     if !scene_nodes.is_array() {

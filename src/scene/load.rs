@@ -13,6 +13,17 @@ use super::file::describe;
 use super::{json, lights, GltfFile, Instance, LoadError, Scene};
 use crate::geom::Aabb;
 
+/// The most vertices, and triangles, all instances together may hold: instancing lets a
+/// small file place one mesh many times, and each instance gets its own world-space copy.
+/// 2^26 (67 M) is far beyond what a bake finishes in reasonable time, and bounds the
+/// loader's memory to a few GB whatever the file says.
+pub const MAX_SCENE_VERTICES: usize = 1 << 26;
+pub const MAX_SCENE_TRIANGLES: usize = 1 << 26;
+
+/// The most bytes the instances' ancestor-name lists ([`Instance::node_path`]) may take: a
+/// deep chain of nodes that each place a mesh makes them grow with depth × instances.
+pub const MAX_NODE_PATH_BYTES: usize = 1 << 27;
+
 /// Loads a `.gltf` / `.glb` file into a [`Scene`].
 pub fn load(path: &Path) -> Result<Scene, LoadError> {
     load_file(GltfFile::open(path)?)
@@ -31,14 +42,27 @@ pub fn load_file(file: GltfFile) -> Result<Scene, LoadError> {
     let mut materials: HashMap<usize, (DVec3, bool)> = HashMap::new();
     let mut instances = Vec::new();
     let mut world_bounds = Aabb::EMPTY;
-    for &(node_index, world) in &placed {
-        let Some(node) = file.root.nodes.get(node_index) else {
+    // Bytes of each placed node's ancestor-name list; parents come first in `placed`.
+    let mut path_bytes = vec![0usize; file.root.nodes.len()];
+    for &(i, _) in &placed {
+        let own =
+            std::mem::size_of::<String>() + file.root.nodes[i].name.as_ref().map_or(0, String::len);
+        let above = parents[i].map_or(0, |p| path_bytes[p]);
+        path_bytes[i] = above.saturating_add(own);
+    }
+    // First pass: every primitive's geometry (bounded by the file's size) and the totals the
+    // instances will hold, checked before any per-instance copy is made.
+    let (mut total_vertices, mut total_triangles, mut total_path) = (0usize, 0usize, 0usize);
+    for &(node_index, _) in &placed {
+        let Some(mesh_index) = file
+            .root
+            .nodes
+            .get(node_index)
+            .and_then(|n| n.mesh)
+            .map(|m| m.value())
+        else {
             continue;
         };
-        let Some(mesh_ref) = node.mesh else {
-            continue;
-        };
-        let mesh_index = mesh_ref.value();
         let mesh = file.root.meshes.get(mesh_index).ok_or_else(|| {
             file.error(
                 file.node_element(node_index),
@@ -48,11 +72,58 @@ pub fn load_file(file: GltfFile) -> Result<Scene, LoadError> {
                 ),
             )
         })?;
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
+        for p in 0..mesh.primitives.len() {
             if let std::collections::hash_map::Entry::Vacant(slot) = geometry.entry((mesh_index, p))
             {
                 slot.insert(primitive_geometry(&file, mesh_index, p, &mut warnings)?);
             }
+            let Some(Some(g)) = geometry.get(&(mesh_index, p)) else {
+                continue;
+            };
+            total_vertices = total_vertices.saturating_add(g.local.len());
+            total_triangles = total_triangles.saturating_add(g.triangles.len());
+            total_path = total_path.saturating_add(path_bytes[node_index]);
+            let too_many = |what: &str, n: usize, limit: usize| {
+                file.error(
+                    file.node_element(node_index),
+                    format!(
+                        "placing {} makes the scene's instances hold more than {limit} {what} \
+                         ({n} so far): epsbake refuses scenes that large",
+                        file.primitive_element(mesh_index, p)
+                    ),
+                )
+            };
+            if total_vertices > MAX_SCENE_VERTICES {
+                return Err(too_many("vertices", total_vertices, MAX_SCENE_VERTICES));
+            }
+            if total_triangles > MAX_SCENE_TRIANGLES {
+                return Err(too_many("triangles", total_triangles, MAX_SCENE_TRIANGLES));
+            }
+            if total_path > MAX_NODE_PATH_BYTES {
+                return Err(file.error(
+                    file.node_element(node_index),
+                    format!(
+                        "the node hierarchy is too deep for its number of instances: the \
+                         ancestor names of all instances would take more than \
+                         {MAX_NODE_PATH_BYTES} bytes"
+                    ),
+                ));
+            }
+        }
+    }
+
+    for &(node_index, world) in &placed {
+        let Some(node) = file.root.nodes.get(node_index) else {
+            continue;
+        };
+        let Some(mesh_ref) = node.mesh else {
+            continue;
+        };
+        let mesh_index = mesh_ref.value();
+        let Some(mesh) = file.root.meshes.get(mesh_index) else {
+            continue;
+        };
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
             let Some(Some(g)) = geometry.get(&(mesh_index, p)) else {
                 continue;
             };
@@ -457,6 +528,7 @@ fn primitive_geometry(
         ));
     }
     let count = data.count;
+    check_attribute_counts(file, mesh, p, position_accessor, count)?;
     if count as u64 > u32::MAX as u64 + 1 {
         return Err(file.error(
             acc_element(),
@@ -504,6 +576,66 @@ fn primitive_geometry(
         local,
         triangles,
     }))
+}
+
+/// Every vertex attribute and morph-target attribute of a primitive has as many elements as
+/// its POSITION (the glTF spec requires it; the writer interpolates them all per vertex).
+fn check_attribute_counts(
+    file: &GltfFile,
+    mesh: usize,
+    p: usize,
+    position_accessor: usize,
+    count: usize,
+) -> Result<(), LoadError> {
+    let Some(raw) = json::path(&file.json, &["meshes"])
+        .and_then(|m| m.get(mesh))
+        .and_then(|m| m.get("primitives"))
+        .and_then(|ps| ps.get(p))
+    else {
+        return Ok(());
+    };
+    let element = file.primitive_element(mesh, p);
+    let mut sets: Vec<(String, &serde_json::Value)> = Vec::new();
+    if let Some(a) = json::field(raw, "attributes") {
+        sets.push((String::new(), a));
+    }
+    if let Some(targets) = json::field(raw, "targets").and_then(|t| t.as_array()) {
+        for (t, target) in targets.iter().enumerate() {
+            sets.push((format!("morph target {t} "), target));
+        }
+    }
+    for (prefix, set) in sets {
+        let Some(map) = set.as_object() else {
+            continue;
+        };
+        for (name, v) in map {
+            let Some(a) = v.as_u64().and_then(|a| usize::try_from(a).ok()) else {
+                continue;
+            };
+            let Some(acc) = file.root.accessors.get(a) else {
+                return Err(file.error(
+                    &element,
+                    format!(
+                        "{prefix}attribute {name}: accessor {a} does not exist (the file has {})",
+                        file.root.accessors.len()
+                    ),
+                ));
+            };
+            if acc.count.0 != count as u64 {
+                return Err(file.error(
+                    file.accessor_element(a),
+                    format!(
+                        "is the {prefix}{name} of {element} with {} elements, but its POSITION \
+                         {} has {count} (all attributes of a primitive have one element per \
+                         vertex)",
+                        acc.count.0,
+                        file.accessor_element(position_accessor)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Triangle lists from `n` indices `idx(0..n)` drawn with `mode`: strips alternate winding per

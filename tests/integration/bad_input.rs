@@ -9,7 +9,7 @@ use serde_json::{json, Value};
 use crate::util::*;
 
 /// Splits a GLB into its JSON and BIN chunks.
-fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
+pub(crate) fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
     let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let json: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
     let bin_start = 20 + json_len;
@@ -22,7 +22,7 @@ fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
     (json, bin)
 }
 
-fn pack_glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+pub(crate) fn pack_glb(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).unwrap();
     while j.len() % 4 != 0 {
         j.push(b' ');
@@ -46,7 +46,7 @@ fn pack_glb(json: &Value, bin: &[u8]) -> Vec<u8> {
 }
 
 /// The box-on-plane fixture with its JSON edited by `edit`.
-fn edited_fixture(dir: &Path, name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
+pub(crate) fn edited_fixture(dir: &Path, name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
     let bytes = std::fs::read(fixture("box_on_plane.glb")).unwrap();
     let (mut json, bin) = split_glb(&bytes);
     edit(&mut json);
@@ -56,7 +56,7 @@ fn edited_fixture(dir: &Path, name: &str, edit: impl FnOnce(&mut Value)) -> Path
 }
 
 /// A one-triangle .gltf with an embedded buffer, positions and optional indices.
-fn triangle_gltf(
+pub(crate) fn triangle_gltf(
     dir: &Path,
     name: &str,
     positions: [f32; 9],
@@ -94,11 +94,13 @@ fn triangle_gltf(
 }
 
 /// Bakes `input`; asserts failure, a message naming the file and containing each of `needles`,
-/// and that the output directory stays empty.
-fn assert_refused(input: &Path, needles: &[&str]) {
+/// that the input is untouched and that the output directory stays empty.
+pub(crate) fn assert_refused(input: &Path, needles: &[&str]) {
     let out_dir = tempdir();
     let output = out_dir.path().join("out.glb");
+    let before = std::fs::read(input).ok();
     let out = epsbake(&["bake", s(input), "-o", s(&output), "--sun", "0,-1,0"]);
+    assert_eq!(std::fs::read(input).ok(), before, "the input is untouched");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{} was accepted", input.display());
     assert_eq!(out.status.code(), Some(2));
