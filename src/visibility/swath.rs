@@ -171,9 +171,22 @@ pub fn trace_swath(
             }
         }
     }
-    for i in 0..segments.len() {
-        for j in i + 1..segments.len() {
-            if let Some(x) = proper_crossing(&segments[i], &segments[j]) {
+    // Pairs whose s-ranges overlap (the only ones `proper_crossing` can accept), by a sweep
+    // over the segments sorted by where their range starts; each pair is still tested as
+    // (lower face index, higher), so the crossing points are the all-pairs loop's exactly.
+    let mut by_start: Vec<u32> = (0..segments.len() as u32).collect();
+    by_start.sort_by(|&i, &j| {
+        let (si, sj) = (&segments[i as usize], &segments[j as usize]);
+        si.s_range[0].total_cmp(&sj.s_range[0]).then(i.cmp(&j))
+    });
+    for (n, &i) in by_start.iter().enumerate() {
+        let end = segments[i as usize].s_range[1];
+        for &j in &by_start[n + 1..] {
+            if segments[j as usize].s_range[0] > end {
+                break;
+            }
+            let (lo, hi) = (i.min(j) as usize, i.max(j) as usize);
+            if let Some(x) = proper_crossing(&segments[lo], &segments[hi]) {
                 if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                     events.push(s);
                     stats.intersection_events += 1;
@@ -209,19 +222,26 @@ pub fn trace_swath(
     stats.degenerate_esls += degenerate;
 
     // 3. Validate each piece by its midline.
+    // The midlines come in increasing s: the segments whose range holds the current one are
+    // kept in `active` (entered by range start, left once their range ends). Hits are
+    // sorted with the segment index as tie-break, so the order they are found in is moot.
+    let (mut next, mut active) = (0usize, Vec::<u32>::new());
     for pair in lines.windows(2) {
         let (s0, s1) = (pair[0].0, pair[1].0);
         if s1 - s0 <= s_tol {
             continue;
         }
         let sm = 0.5 * (s0 + s1);
+        while next < by_start.len() && segments[by_start[next] as usize].s_range[0] <= sm {
+            active.push(by_start[next]);
+            next += 1;
+        }
+        active.retain(|&k| segments[k as usize].s_range[1] >= sm);
         let scale = frame.tau_scale(sm);
         let mut hits: Vec<(f64, usize)> = Vec::new();
         let mut blocked = false;
-        for (k, seg) in segments.iter().enumerate() {
-            if sm < seg.s_range[0] || sm > seg.s_range[1] {
-                continue;
-            }
+        for &k in &active {
+            let (k, seg) = (k as usize, &segments[k as usize]);
             let Some((tau, _)) = hit(&frame, seg, sm) else {
                 continue;
             };
