@@ -79,6 +79,14 @@ pub struct BakeOptions {
     pub scene_lights: bool,
     /// `--ground-plane`: add a ground square this many times the scene's width (0: none).
     pub ground_plane: f64,
+    /// `--sun-angle DEG`: angular diameter of the `--sun`s (0: hard suns).
+    pub sun_angle_deg: f64,
+    /// `--area-light`: rect lights added on the command line.
+    pub area_lights: Vec<scene::emitters::AreaLightSpec>,
+    /// `--emissive-lights`: emissive primitives are area lights.
+    pub emissive_lights: bool,
+    /// `--tolerance`: largest interpolation error of soft shadows (analytic bake).
+    pub tolerance: f64,
 }
 
 impl Default for BakeOptions {
@@ -95,6 +103,10 @@ impl Default for BakeOptions {
             suns: Vec::new(),
             scene_lights: true,
             ground_plane: 0.0,
+            sun_angle_deg: 0.0,
+            area_lights: Vec::new(),
+            emissive_lights: false,
+            tolerance: Tolerance::DEFAULT_SHADE,
         }
     }
 }
@@ -109,12 +121,23 @@ pub enum BakeError {
     Options(String),
 }
 
-/// The lights a bake uses, in report order: the file's (unless disabled), then `--sun`s.
+/// The lights a bake uses, in report order: the file's (unless disabled), its emissive
+/// primitives (`--emissive-lights`), then `--sun`s and `--area-light`s.
 pub fn resolve_lights(scene: &Scene, opts: &BakeOptions) -> Result<Vec<Light>, BakeError> {
     let mut lights = if opts.scene_lights {
         scene.lights.clone()
     } else {
         Vec::new()
+    };
+    if opts.emissive_lights {
+        let all: Vec<usize> = (0..scene.instances.len()).collect();
+        let eps = Tolerance::resolve(opts.epsilon, scene.bounds.diagonal()).eps;
+        lights.extend(scene::emissive_lights(scene, &all, eps));
+    }
+    let sun_kind = match scene::lights::check_sun_angle(opts.sun_angle_deg) {
+        Ok(Some(angular_diameter)) => LightKind::SoftSun { angular_diameter },
+        Ok(None) => LightKind::Directional,
+        Err(p) => return Err(BakeError::Options(format!("--sun-angle {p}"))),
     };
     for (i, d) in opts.suns.iter().enumerate() {
         let len = d.length();
@@ -129,7 +152,7 @@ pub fn resolve_lights(scene: &Scene, opts: &BakeOptions) -> Result<Vec<Light>, B
         lights.push(Light {
             name: format!("sun {i}"),
             source: LightSource::CommandLine,
-            kind: LightKind::Directional,
+            kind: sun_kind,
             color: DVec3::ONE,
             intensity: 1.0,
             position: DVec3::ZERO,
@@ -137,7 +160,14 @@ pub fn resolve_lights(scene: &Scene, opts: &BakeOptions) -> Result<Vec<Light>, B
             x_axis,
             y_axis,
             range: None,
+            polygon: Vec::new(),
         });
+    }
+    for (i, spec) in opts.area_lights.iter().enumerate() {
+        let light = spec
+            .light(i, scene.origin)
+            .map_err(|p| BakeError::Options(format!("--area-light: {p}")))?;
+        lights.push(light);
     }
     Ok(lights)
 }
@@ -165,7 +195,14 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
         )));
     }
     let lights = resolve_lights(scene, opts)?;
-    let tolerance = Tolerance::resolve(opts.epsilon, scene.bounds.diagonal());
+    let mut tolerance = Tolerance::resolve(opts.epsilon, scene.bounds.diagonal());
+    if !(opts.tolerance > 0.0 && opts.tolerance <= 1.0) {
+        return Err(BakeError::Options(format!(
+            "--tolerance {}: must be in (0, 1] (an error of the baked value)",
+            opts.tolerance
+        )));
+    }
+    tolerance.shade = opts.tolerance;
     if !(tolerance.eps.is_finite() && tolerance.eps >= 0.0) {
         return Err(BakeError::Options(format!(
             "epsilon {} must be a finite, non-negative length",

@@ -21,7 +21,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Bake the shadows of the scene's lights into vertex colours (COLOR_0, _SHADOWMASK).
-    Bake(BakeArgs),
+    Bake(Box<BakeArgs>),
     /// Describe a file: meshes, instances, triangles, lights, bounds and topology.
     Info {
         input: PathBuf,
@@ -47,6 +47,19 @@ struct BakeArgs {
     /// Add a directional light travelling along the world direction X,Y,Z (repeatable).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     sun: Vec<String>,
+    /// Angular diameter in degrees of every --sun: a soft sun (0: hard).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0)]
+    sun_angle: f64,
+    /// Add a rect light: pos=X,Y,Z,normal=X,Y,Z,width=W,height=H[,up=X,Y,Z][,intensity=I]
+    /// (world units; emits along normal; height along up, default world +Y) (repeatable).
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    area_light: Vec<String>,
+    /// Emissive primitives (emissiveFactor × KHR_materials_emissive_strength) are area lights.
+    #[arg(long)]
+    emissive_lights: bool,
+    /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
+    #[arg(long, value_name = "T", default_value_t = 0.01)]
+    tolerance: f64,
     /// Ignore the lights in the file.
     #[arg(long)]
     no_scene_lights: bool,
@@ -141,6 +154,14 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         .iter()
         .map(|s| parse_vec3(s))
         .collect::<Result<Vec<_>, _>>()?;
+    let area_lights = args
+        .area_light
+        .iter()
+        .map(|s| {
+            epsbake::scene::emitters::parse_area_light(s)
+                .map_err(|p| format!("--area-light {s:?}: {p}"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let epsilon = match (args.epsilon, args.epsilon_rel) {
         (Some(e), _) => EpsilonSpec::Absolute(e),
         (None, Some(r)) => EpsilonSpec::Relative(r),
@@ -154,6 +175,10 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         epsilon,
         suns,
         scene_lights: !args.no_scene_lights,
+        sun_angle_deg: args.sun_angle,
+        area_lights,
+        emissive_lights: args.emissive_lights,
+        tolerance: args.tolerance,
         ..Default::default()
     };
     opts.sampled.subdivide = args.subdivide;
@@ -190,7 +215,7 @@ fn bake(args: BakeArgs) -> Result<(), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bake(args) => bake(args),
+        Command::Bake(args) => bake(*args),
         Command::Info { input, json } => epsbake::info::info(&input, EpsilonSpec::default())
             .map_err(|e| e.to_string())
             .and_then(|report| {

@@ -1,6 +1,7 @@
 //! Geometry shared by every stage: f64 boxes and the scene's tolerances.
 
 pub mod aabb;
+pub mod polygon;
 pub mod rng;
 pub mod tolerance;
 

@@ -30,6 +30,9 @@ pub struct Tolerance {
     /// Float slack for spawning a shadow ray off a surface (scene units): a rounding bound
     /// (`RAY_OFFSET_REL` × diagonal), far below ε, so it never merges features.
     pub ray_offset: f64,
+    /// Largest error of the shading's linear interpolation inside penumbrae (a value in
+    /// [0, 1], not a length; `--tolerance`): the analytic bake refines until it holds.
+    pub shade: f64,
 }
 
 impl Tolerance {
@@ -37,6 +40,8 @@ impl Tolerance {
     /// Relative rounding slack of f64 geometry at the scene's size, with a wide margin over
     /// the ~1e-16 of one operation for the dozens of operations in a transform and a hit.
     pub const RAY_OFFSET_REL: f64 = 1e-9;
+    /// Default `--tolerance`.
+    pub const DEFAULT_SHADE: f64 = 0.01;
 
     /// Resolves `spec` against the scene diagonal. A degenerate scene (diagonal 0) falls
     /// back to a unit diagonal so relative values stay finite.
@@ -54,6 +59,7 @@ impl Tolerance {
             eps,
             scene_diagonal: diagonal,
             ray_offset: Self::RAY_OFFSET_REL * diagonal,
+            shade: Self::DEFAULT_SHADE,
         }
     }
 
@@ -63,6 +69,7 @@ impl Tolerance {
             eps: self.eps * k,
             scene_diagonal: self.scene_diagonal * k,
             ray_offset: self.ray_offset * k,
+            shade: self.shade,
         }
     }
 }

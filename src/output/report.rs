@@ -36,6 +36,11 @@ impl LightReport {
             LightSource::Area { light, node } => {
                 format!("EXT_lights_area light {light} on node {node}")
             }
+            LightSource::Emissive {
+                node,
+                mesh,
+                primitive,
+            } => format!("emissive mesh {mesh} primitive {primitive} on node {node}"),
             LightSource::CommandLine => "command line".to_string(),
         };
         LightReport {

@@ -77,7 +77,7 @@ impl Sampler<'_> {
         seed: u64,
     ) -> (Irradiance, bool) {
         let toward_light = match light.kind {
-            LightKind::Directional => -light.direction,
+            LightKind::Directional | LightKind::SoftSun { .. } => -light.direction,
             _ => (light.position - point.position).normalize_or_zero(),
         };
         let facing = point.normal.dot(toward_light);
@@ -106,7 +106,12 @@ impl Sampler<'_> {
                 let e = side.dot(dir).max(0.0) * punctual_attenuation(light, -dir, d) / (d * d);
                 self.hard(origin, dir, d - self.tolerance.ray_offset, e)
             }
-            LightKind::Rect { .. } | LightKind::Disk { .. } => self.area(origin, side, light, seed),
+            LightKind::Rect { .. } | LightKind::Disk { .. } | LightKind::Polygon => {
+                self.area(origin, side, light, seed)
+            }
+            LightKind::SoftSun { angular_diameter } => {
+                self.sun_disk(origin, side, light, angular_diameter, seed)
+            }
         };
         (irr, facing_away)
     }
@@ -126,17 +131,67 @@ impl Sampler<'_> {
         }
     }
 
+    /// A soft sun: stratified directions uniform in solid angle over its cone, each weighted
+    /// by the receiver's cosine; divided by the cone's solid angle, so that unoccluded it
+    /// gives what a hard sun gives.
+    fn sun_disk(
+        &self,
+        origin: DVec3,
+        normal: DVec3,
+        light: &Light,
+        angular_diameter: f64,
+        seed: u64,
+    ) -> Irradiance {
+        let n = self.area_samples.max(1) as usize;
+        let rows = (n as f64).sqrt().floor().max(1.0) as usize;
+        let cols = n.div_ceil(rows);
+        let mut rng = SplitMix64::new(seed);
+        let axis = -light.direction;
+        let (t1, t2) = axis.any_orthonormal_pair();
+        let cos_max = (angular_diameter * 0.5).cos();
+        let mut irr = Irradiance::NONE;
+        for k in 0..n {
+            let (r, c) = (k / cols, k % cols);
+            let u = (c as f64 + rng.next_f64()) / cols as f64;
+            let v = (r as f64 + rng.next_f64()) / rows as f64;
+            let cos_t = 1.0 - u * (1.0 - cos_max);
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let phi = std::f64::consts::TAU * v;
+            let dir = axis * cos_t + (t1 * phi.cos() + t2 * phi.sin()) * sin_t;
+            let w = normal.dot(dir);
+            if w <= 0.0 {
+                continue;
+            }
+            irr.unoccluded += w;
+            irr.rays += 1;
+            if !self.occluders.any_hit(
+                &Ray::new(origin, dir),
+                self.tolerance.ray_offset,
+                f64::INFINITY,
+            ) {
+                irr.occluded += w;
+            }
+        }
+        irr.occluded /= n as f64;
+        irr.unoccluded /= n as f64;
+        irr
+    }
+
     fn area(&self, origin: DVec3, normal: DVec3, light: &Light, seed: u64) -> Irradiance {
         let n = self.area_samples.max(1) as usize;
         let rows = (n as f64).sqrt().floor().max(1.0) as usize;
         let cols = n.div_ceil(rows);
         let mut rng = SplitMix64::new(seed);
         let mut irr = Irradiance::NONE;
+        let fan = (light.kind == LightKind::Polygon).then(|| PolygonSampler::new(&light.polygon));
         for k in 0..n {
             let (r, c) = (k / cols, k % cols);
             let u = (c as f64 + rng.next_f64()) / cols as f64;
             let v = (r as f64 + rng.next_f64()) / rows as f64;
-            let y = area_point(light, u, v);
+            let y = match &fan {
+                Some(f) => f.point(u, v),
+                None => area_point(light, u, v),
+            };
             let to = y - origin;
             let d2 = to.length_squared();
             if d2 <= 0.0 {
@@ -198,8 +253,73 @@ pub fn area_point(light: &Light, u: f64, v: f64) -> DVec3 {
     }
 }
 
+/// Uniform points on a planar polygon: its triangles (ear clipping), one chosen by area.
+struct PolygonSampler {
+    triangles: Vec<[DVec3; 3]>,
+    /// Cumulative areas, normalized to end at 1.
+    cdf: Vec<f64>,
+}
+
+impl PolygonSampler {
+    fn new(corners: &[DVec3]) -> PolygonSampler {
+        let triangles = polygon_triangles(corners);
+        let mut cdf = Vec::with_capacity(triangles.len());
+        let mut total = 0.0;
+        for t in &triangles {
+            total += (t[1] - t[0]).cross(t[2] - t[0]).length() * 0.5;
+            cdf.push(total);
+        }
+        if total > 0.0 {
+            cdf.iter_mut().for_each(|c| *c /= total);
+        }
+        PolygonSampler { triangles, cdf }
+    }
+
+    /// The point for (u, v) ∈ [0, 1)²: u picks the triangle and is rescaled within it.
+    fn point(&self, u: f64, v: f64) -> DVec3 {
+        let Some(last) = self.triangles.len().checked_sub(1) else {
+            return DVec3::ZERO;
+        };
+        let i = self.cdf.partition_point(|&c| c <= u).min(last);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let w = self.cdf[i] - lo;
+        let s = if w > 0.0 {
+            ((u - lo) / w).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let t = &self.triangles[i];
+        let r = s.sqrt();
+        t[0] * (1.0 - r) + t[1] * (r * (1.0 - v)) + t[2] * (r * v)
+    }
+}
+
+/// The triangles of a planar polygon (ear clipping in its own plane).
+pub fn polygon_triangles(corners: &[DVec3]) -> Vec<[DVec3; 3]> {
+    if corners.len() < 3 {
+        return Vec::new();
+    }
+    let mut normal = DVec3::ZERO;
+    for i in 0..corners.len() {
+        normal += corners[i].cross(corners[(i + 1) % corners.len()]);
+    }
+    let (a, b) = normal.normalize_or_zero().any_orthonormal_pair();
+    let flat: Vec<glam::DVec2> = corners
+        .iter()
+        .map(|p| glam::DVec2::new(p.dot(a), p.dot(b)))
+        .collect();
+    crate::geom::polygon::triangulate(&flat)
+        .into_iter()
+        .map(|t| t.map(|i| corners[i]))
+        .collect()
+}
+
 pub fn emitter_area(light: &Light) -> f64 {
     match light.kind {
+        LightKind::Polygon => polygon_triangles(&light.polygon)
+            .iter()
+            .map(|t| (t[1] - t[0]).cross(t[2] - t[0]).length() * 0.5)
+            .sum(),
         LightKind::Rect { width, height } => width * height,
         LightKind::Disk { diameter } => std::f64::consts::PI * diameter * diameter * 0.25,
         _ => 0.0,

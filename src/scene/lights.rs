@@ -154,6 +154,7 @@ fn place(
         x_axis,
         y_axis,
         range: def.range,
+        polygon: Vec::new(),
     })
 }
 
@@ -213,7 +214,10 @@ fn punctual_def(
     }
     let ty = json::string(l, "type")?.ok_or("has no `type`")?;
     let kind = match ty {
-        "directional" => LightKind::Directional,
+        "directional" => match sun_angle(l)? {
+            Some(angular_diameter) => LightKind::SoftSun { angular_diameter },
+            None => LightKind::Directional,
+        },
         "point" => LightKind::Point,
         "spot" => {
             let spot = match json::field(l, "spot") {
@@ -268,6 +272,32 @@ fn punctual_def(
         intensity,
         range,
     })
+}
+
+/// Largest sun angular diameter accepted, in degrees (a disk of directions must stay well
+/// inside a hemisphere to be projected onto a plane).
+pub const MAX_SUN_ANGLE_DEG: f64 = 90.0;
+
+/// A directional light's angular diameter from `"extras": {"epsbake": {"angularDiameter":
+/// DEG}}`, in radians; `None` when absent or 0 (a hard sun).
+fn sun_angle(l: &Value) -> Result<Option<f64>, String> {
+    let Some(e) = json::path(l, &["extras", "epsbake"]) else {
+        return Ok(None);
+    };
+    if !e.is_object() {
+        return Err("extras.epsbake is not an object".into());
+    }
+    let deg =
+        json::number(e, "angularDiameter", 0.0).map_err(|p| format!("extras.epsbake: {p}"))?;
+    check_sun_angle(deg).map_err(|p| format!("extras.epsbake.angularDiameter {p}"))
+}
+
+/// Validates a sun angular diameter in degrees: radians, `None` for 0.
+pub fn check_sun_angle(deg: f64) -> Result<Option<f64>, String> {
+    if !(deg.is_finite() && (0.0..=MAX_SUN_ANGLE_DEG).contains(&deg)) {
+        return Err(format!("{deg} is not in [0, {MAX_SUN_ANGLE_DEG}] degrees"));
+    }
+    Ok((deg > 0.0).then(|| deg.to_radians()))
 }
 
 fn area_defs(root: &Value) -> Result<Vec<Def>, (String, String)> {

@@ -4,10 +4,11 @@
 //! Only this module and `output/` touch f32 or the glTF crates.
 
 mod accessor;
+pub mod emitters;
 mod file;
 mod ground;
 mod json;
-mod lights;
+pub mod lights;
 mod load;
 #[cfg(test)]
 mod testutil;
@@ -19,6 +20,7 @@ use glam::{DMat4, DVec3};
 use crate::geom::Aabb;
 
 pub use accessor::{read_accessor, read_indices, AccessorData, MAX_UNBACKED_VALUES};
+pub use emitters::{emissive_lights, Emitter};
 pub use file::{uri_file_path, GltfFile};
 pub use ground::{with_ground_plane, GROUND_NAME};
 pub use load::{load, load_file};
@@ -87,6 +89,13 @@ pub enum LightSource {
     Punctual { light: usize, node: usize },
     /// `EXT_lights_area` light index, placed by `node`.
     Area { light: usize, node: usize },
+    /// An emissive primitive (`--emissive-lights`): mesh `mesh`, primitive `primitive`, as
+    /// placed by `node`.
+    Emissive {
+        node: usize,
+        mesh: usize,
+        primitive: usize,
+    },
     /// Added on the command line (`--sun`, …).
     CommandLine,
 }
@@ -110,6 +119,15 @@ pub enum LightKind {
     Disk {
         diameter: f64,
     },
+    /// A planar polygon (an emissive mesh face, or merged coplanar faces): its corners are
+    /// [`Light::polygon`], in the plane through `position` spanned by `x_axis`, `y_axis`;
+    /// emits one-sided along `direction`.
+    Polygon,
+    /// A sun with an angular diameter (radians, > 0): a distant disk of directions centred on
+    /// `direction`, its intensity in lux as for a directional light.
+    SoftSun {
+        angular_diameter: f64,
+    },
 }
 
 impl LightKind {
@@ -120,11 +138,20 @@ impl LightKind {
             LightKind::Spot { .. } => "spot",
             LightKind::Rect { .. } => "rect",
             LightKind::Disk { .. } => "disk",
+            LightKind::Polygon => "polygon",
+            LightKind::SoftSun { .. } => "soft sun",
         }
     }
 
+    /// Lights with an extent (soft shadows): rect, disk, polygon and the soft sun.
     pub fn is_area(&self) -> bool {
-        matches!(self, LightKind::Rect { .. } | LightKind::Disk { .. })
+        matches!(
+            self,
+            LightKind::Rect { .. }
+                | LightKind::Disk { .. }
+                | LightKind::Polygon
+                | LightKind::SoftSun { .. }
+        )
     }
 }
 
@@ -147,4 +174,6 @@ pub struct Light {
     pub y_axis: DVec3,
     /// `KHR_lights_punctual` range, if given.
     pub range: Option<f64>,
+    /// [`LightKind::Polygon`]: the corners (world minus origin), in order; empty otherwise.
+    pub polygon: Vec<DVec3>,
 }

@@ -2,8 +2,9 @@
 //! along them ([`crate::refacet`]); every output triangle is then wholly lit or wholly in
 //! shadow of each hard light, so its value is decided once (at its centroid) and vertices are
 //! duplicated where neighbouring triangles disagree, which keeps the jump sharp — along cast
-//! shadows and along the terminator of curved models alike. Area lights, which have no
-//! analytic boundaries yet, are sampled per output vertex.
+//! shadows and along the terminator of curved models alike. Area lights and soft suns get
+//! their exact value per output vertex ([`super::soft`]), and the triangles are then refined
+//! where interpolation misses it by more than the tolerance ([`super::refine`]).
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -22,12 +23,17 @@ use crate::scene::{Light, Scene};
 use crate::visibility::{self, Discontinuity, FaceRef, SceneFaces, TracePoint, VisibilityStats};
 use crate::Progress;
 
+use super::refine::{self, RefineMesh, RefineOptions, RefineStats};
+use super::soft::SoftShader;
+
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct AnalyticStats {
     pub visibility: VisibilityStats,
     pub refacet: RefacetStats,
     pub faces_split: u64,
     pub faces_refacet_failed: u64,
+    /// Penumbra refinement (area lights and soft suns).
+    pub refine: RefineStats,
     pub visibility_s: f64,
     pub refacet_shade_s: f64,
 }
@@ -129,12 +135,19 @@ pub fn bake_analytic(
         area_samples,
     };
     let weights: Vec<f64> = lights.iter().map(sampler::luminance).collect();
-    let results: Vec<(BakedPrimitive, RefacetStats, u64, u64)> = plan
+    let occluder_triangles = plan.occluder_triangles(scene);
+    let soft = SoftShader::new(lights, &occluder_triangles, occluders, tolerance);
+    let shaders = Shaders {
+        sampler: &sampler,
+        soft: &soft,
+        refine: RefineOptions::new(tolerance.shade, tolerance.eps, tolerance.scene_diagonal),
+    };
+    let results: Vec<(BakedPrimitive, RefacetStats, u64, u64, RefineStats)> = plan
         .receivers
         .par_iter()
         .map(|&i| {
             let r = bake_instance(
-                i, scene, prepared, lights, &weights, &sampler, &splits, &by_face, merge_tol,
+                i, scene, prepared, lights, &weights, &shaders, &splits, &by_face, merge_tol,
             );
             progress.inc(scene.instances[i].triangles.len() as u64);
             r
@@ -147,14 +160,22 @@ pub fn bake_analytic(
         ..Default::default()
     };
     let mut prims = Vec::with_capacity(results.len());
-    for (p, r, split, failed) in results {
+    for (p, r, split, failed, refined) in results {
         stats.refacet += r;
+        stats.refine += refined;
         stats.faces_split += split;
         stats.faces_refacet_failed += failed;
         prims.push(p);
     }
     stats.refacet_shade_s = t1.elapsed().as_secs_f64();
     (prims, stats)
+}
+
+/// How vertices are shaded: hard lights by rays, soft lights exactly, then refined.
+struct Shaders<'a> {
+    sampler: &'a Sampler<'a>,
+    soft: &'a SoftShader<'a>,
+    refine: RefineOptions,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -164,11 +185,12 @@ fn bake_instance(
     prepared: &Prepared,
     lights: &[Light],
     weights: &[f64],
-    sampler: &Sampler,
+    shaders: &Shaders,
     splits: &EdgeSplits,
     by_face: &BTreeMap<FaceRef, Vec<&Discontinuity>>,
     merge_tol: f64,
-) -> (BakedPrimitive, RefacetStats, u64, u64) {
+) -> (BakedPrimitive, RefacetStats, u64, u64, RefineStats) {
+    let sampler = shaders.sampler;
     let instance = &scene.instances[index];
     let mesh = &prepared.instances[index];
     let n_lights = lights.len();
@@ -178,6 +200,8 @@ fn bake_instance(
     let mut values: Vec<Vec<f32>> = Vec::new();
     let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
+    // Per output triangle: the receiving point's normal and whether it is oriented.
+    let mut tri_faces: Vec<(glam::DVec3, bool)> = Vec::new();
     let mut index_of: HashMap<(PointKey, Vec<u32>), u32> = HashMap::new();
     let empty: Vec<&Discontinuity> = Vec::new();
 
@@ -357,7 +381,11 @@ fn bake_instance(
                         let mut irrs = Vec::with_capacity(n_lights);
                         for (l, light) in lights.iter().enumerate() {
                             let seed = SplitMix64::seed_from(&[index as u64, id as u64, l as u64]);
-                            let (irr, away) = sampler.irradiance(&p, light, seed);
+                            let (irr, away) = if shaders.soft.is_soft(l) {
+                                shaders.soft.irradiance(&p, l)
+                            } else {
+                                sampler.irradiance(&p, light, seed)
+                            };
                             let v = if light.kind.is_area() {
                                 irr.visibility(away) as f32
                             } else {
@@ -375,8 +403,23 @@ fn bake_instance(
                 ids[c] = id;
             }
             triangles.push(ids);
+            tri_faces.push((normal, oriented));
         }
     }
+    let soft_lights: Vec<usize> = (0..n_lights).filter(|&l| shaders.soft.is_soft(l)).collect();
+    let refined = refine::refine(
+        RefineMesh {
+            positions: &instance.positions,
+            recipes: &mut recipes,
+            triangles: &mut triangles,
+            faces: &mut tri_faces,
+            values: &mut values,
+            irradiance: &mut irradiance,
+        },
+        shaders.soft,
+        &soft_lights,
+        &shaders.refine,
+    );
 
     let untouched = faces_split == 0
         && failed == 0
@@ -425,5 +468,6 @@ fn bake_instance(
         rstats,
         faces_split,
         failed,
+        refined,
     )
 }

@@ -4,3 +4,5 @@
 pub mod hard;
 
 pub use hard::{bake_analytic, AnalyticStats};
+pub mod refine;
+pub mod soft;

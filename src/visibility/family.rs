@@ -23,7 +23,10 @@ impl LineFamily {
             LightKind::Point | LightKind::Spot { .. } => Some(LineFamily::Point {
                 pos: light.position,
             }),
-            LightKind::Rect { .. } | LightKind::Disk { .. } => None,
+            LightKind::Rect { .. }
+            | LightKind::Disk { .. }
+            | LightKind::Polygon
+            | LightKind::SoftSun { .. } => None,
         }
     }
 

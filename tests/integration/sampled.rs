@@ -104,6 +104,7 @@ fn rect_light(width: f64, height: f64, at: DVec3) -> Light {
         x_axis: DVec3::X,
         y_axis: DVec3::Z,
         range: None,
+        polygon: Vec::new(),
     }
 }
 

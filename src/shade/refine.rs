@@ -1,0 +1,404 @@
+//! Refinement of penumbrae: inside a soft shadow the exact value varies non-linearly, so
+//! output triangles are split until linear interpolation is within `--tolerance` of it.
+//!
+//! One level: for every triangle made by the previous level (all at the start) whose values
+//! may vary, the exact value is evaluated at its edge midpoints and its centroid; an edge is
+//! marked when its midpoint is off the interpolation of its ends by more than the tolerance,
+//! and all three when the centroid is. Edges are identified by their endpoints' positions
+//! (bit patterns), so the neighbour across an edge — even one holding duplicated vertices
+//! where a hard shadow jumps — sees the same mark and splits at the bit-identical midpoint:
+//! the output stays crack-free, with no T-junctions. Each triangle is re-triangulated by its
+//! number of marked edges (1: two triangles, 2: three, 3: four). Levels repeat up to a depth,
+//! and edges shorter than twice ε are never split (ε is the modelling length).
+//! Evaluations of a level run in parallel; their order, and so the output, is fixed.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::soft::SoftShader;
+use crate::baked::VertexRecipe;
+use crate::reference::subdivide::eval;
+use crate::reference::ReceiverPoint;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefineOptions {
+    /// Largest interpolation error accepted (`--tolerance`).
+    pub tolerance: f64,
+    /// Edges shorter than this are not split (scene units).
+    pub min_edge: f64,
+    /// Triangles whose corner values agree within `tolerance / 8` and whose longest edge is
+    /// shorter than this are taken as uniform and not probed (scene units).
+    pub probe_size: f64,
+    pub max_depth: u32,
+    /// Stop refining an instance once it has this many triangles.
+    pub max_triangles: usize,
+}
+
+impl RefineOptions {
+    pub const DEFAULT_TOLERANCE: f64 = 0.01;
+    pub const MAX_DEPTH: u32 = 10;
+    /// `probe_size` as a fraction of the scene diagonal.
+    pub const PROBE_REL: f64 = 0.01;
+
+    pub fn new(tolerance: f64, eps: f64, scene_diagonal: f64) -> RefineOptions {
+        RefineOptions {
+            tolerance,
+            min_edge: 2.0 * eps,
+            probe_size: Self::PROBE_REL * scene_diagonal,
+            max_depth: Self::MAX_DEPTH,
+            max_triangles: 4_000_000,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RefineStats {
+    /// Exact evaluations at probe points (midpoints and centroids).
+    pub evaluations: u64,
+    /// Edges split.
+    pub edges_split: u64,
+    /// Triangles added by refinement.
+    pub triangles_added: u64,
+    /// Deepest level that split anything.
+    pub depth: u32,
+}
+
+impl std::ops::AddAssign for RefineStats {
+    fn add_assign(&mut self, o: RefineStats) {
+        self.evaluations += o.evaluations;
+        self.edges_split += o.edges_split;
+        self.triangles_added += o.triangles_added;
+        self.depth = self.depth.max(o.depth);
+    }
+}
+
+/// An instance's output mesh as the analytic bake builds it, per vertex and light its value
+/// and its (occluded, unoccluded) irradiance, per triangle the receiving point's normal and
+/// whether it is oriented.
+pub struct RefineMesh<'a> {
+    pub positions: &'a [DVec3],
+    pub recipes: &'a mut Vec<VertexRecipe>,
+    pub triangles: &'a mut Vec<[u32; 3]>,
+    pub faces: &'a mut Vec<(DVec3, bool)>,
+    pub values: &'a mut Vec<Vec<f32>>,
+    pub irradiance: &'a mut Vec<Vec<(f64, f64)>>,
+}
+
+type PosKey = [u64; 3];
+type EdgeKey = (PosKey, PosKey);
+
+fn pos_key(p: DVec3) -> PosKey {
+    p.to_array().map(f64::to_bits)
+}
+
+/// Per soft light: (value, unoccluded irradiance).
+type SoftValues = Vec<(f32, f64)>;
+
+struct EdgeState {
+    split: bool,
+    values: SoftValues,
+}
+
+/// The midpoint of two recipes of the same original triangle, sources in order of first
+/// appearance (`a` first): callers pass the ends in a canonical order so that both sides of
+/// an edge build the same recipe.
+fn mid_recipe(a: &VertexRecipe, b: &VertexRecipe) -> VertexRecipe {
+    let mut src: Vec<(u32, f64)> = Vec::with_capacity(6);
+    for r in [a, b] {
+        for k in 0..3 {
+            let w = r.weight[k] * 0.5;
+            if w == 0.0 {
+                continue;
+            }
+            match src.iter_mut().find(|(s, _)| *s == r.src[k]) {
+                Some(e) => e.1 += w,
+                None => src.push((r.src[k], w)),
+            }
+        }
+    }
+    if src.len() > 3 {
+        // Not one original triangle (never made by the analytic bake): keep the three
+        // heaviest, renormalized, so that the point stays near the midpoint.
+        src.sort_by(|x, y| y.1.total_cmp(&x.1));
+        src.truncate(3);
+        let total: f64 = src.iter().map(|s| s.1).sum();
+        src.iter_mut().for_each(|s| s.1 /= total);
+    }
+    let first = src.first().map_or(a.src[0], |s| s.0);
+    let mut r = VertexRecipe {
+        src: [first; 3],
+        weight: [0.0; 3],
+    };
+    for (k, (s, w)) in src.into_iter().enumerate() {
+        r.src[k] = s;
+        r.weight[k] = w;
+    }
+    r
+}
+
+/// Refines `mesh` for the soft lights `soft_lights` (indices into the lights). Returns the
+/// statistics; the mesh grows in place (existing vertices and their order are kept).
+pub fn refine(
+    mesh: RefineMesh,
+    shader: &SoftShader,
+    soft_lights: &[usize],
+    opts: &RefineOptions,
+) -> RefineStats {
+    let mut stats = RefineStats::default();
+    if soft_lights.is_empty() || mesh.triangles.is_empty() {
+        return stats;
+    }
+    let positions = mesh.positions;
+    let mut pos: Vec<DVec3> = mesh.recipes.iter().map(|r| eval(positions, r)).collect();
+    let evaluate = |p: DVec3, (normal, oriented): (DVec3, bool)| -> SoftValues {
+        let point = ReceiverPoint {
+            position: p,
+            normal,
+            oriented,
+        };
+        soft_lights
+            .iter()
+            .map(|&l| {
+                let (irr, away) = shader.irradiance(&point, l);
+                (irr.visibility(away) as f32, irr.unoccluded)
+            })
+            .collect()
+    };
+    let tol = opts.tolerance as f32;
+    let mut edges: HashMap<EdgeKey, EdgeState> = HashMap::new();
+    let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut active: Vec<usize> = (0..mesh.triangles.len()).collect();
+
+    for depth in 1..=opts.max_depth {
+        if active.is_empty() || mesh.triangles.len() >= opts.max_triangles {
+            break;
+        }
+        // 1. Probe points of the active triangles that may vary.
+        enum Probe {
+            Edge { key: EdgeKey, a: u32, b: u32 },
+            Centroid { t: usize },
+        }
+        let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
+        let mut pending: std::collections::HashSet<EdgeKey> = Default::default();
+        for &t in &active {
+            let tri = mesh.triangles[t];
+            let p = tri.map(|v| pos[v as usize]);
+            let longest = (0..3)
+                .map(|k| (p[(k + 1) % 3] - p[k]).length())
+                .fold(0.0, f64::max);
+            if longest < opts.min_edge {
+                continue;
+            }
+            let uniform = (0..soft_lights.len()).all(|s| {
+                let v = tri.map(|c| mesh.values[c as usize][soft_lights[s]]);
+                let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
+                hi - lo <= tol / 8.0
+            });
+            if uniform && longest < opts.probe_size {
+                continue;
+            }
+            let face = mesh.faces[t];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
+                let key = if ka <= kb { (ka, kb) } else { (kb, ka) };
+                if edges.contains_key(&key) || !pending.insert(key) {
+                    continue;
+                }
+                let (lo, hi) = if ka <= kb { (a, b) } else { (b, a) };
+                let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
+                probes.push((Probe::Edge { key, a, b }, eval(positions, &r), face));
+            }
+            probes.push((Probe::Centroid { t }, (p[0] + p[1] + p[2]) / 3.0, face));
+        }
+        if probes.is_empty() {
+            break;
+        }
+        // 2. Exact values there, in parallel, in a fixed order.
+        let results: Vec<SoftValues> = probes
+            .par_iter()
+            .map(|(_, p, face)| evaluate(*p, *face))
+            .collect();
+        stats.evaluations += results.len() as u64;
+        // 3. Marks.
+        let len_ok = |a: u32, b: u32| (pos[a as usize] - pos[b as usize]).length() >= opts.min_edge;
+        let mut forced: Vec<usize> = Vec::new();
+        for ((probe, _, _), vals) in probes.into_iter().zip(results) {
+            match probe {
+                Probe::Edge { key, a, b } => {
+                    let off = (0..soft_lights.len()).any(|s| {
+                        let l = soft_lights[s];
+                        let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
+                        (vals[s].0 - lerp).abs() > tol
+                    });
+                    let split = off && len_ok(a, b);
+                    edges.insert(
+                        key,
+                        EdgeState {
+                            split,
+                            values: vals,
+                        },
+                    );
+                }
+                Probe::Centroid { t } => {
+                    let tri = mesh.triangles[t];
+                    let off = (0..soft_lights.len()).any(|s| {
+                        let l = soft_lights[s];
+                        let mean =
+                            tri.iter().map(|&c| mesh.values[c as usize][l]).sum::<f32>() / 3.0;
+                        (vals[s].0 - mean).abs() > tol
+                    });
+                    if off {
+                        forced.push(t);
+                    }
+                }
+            }
+        }
+        let edge_key = |a: u32, b: u32, pos: &[DVec3]| {
+            let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
+            if ka <= kb {
+                (ka, kb)
+            } else {
+                (kb, ka)
+            }
+        };
+        for t in forced {
+            let tri = mesh.triangles[t];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if len_ok(a, b) {
+                    if let Some(e) = edges.get_mut(&edge_key(a, b, &pos)) {
+                        e.split = true;
+                    }
+                }
+            }
+        }
+        // 4. Split every triangle with marked edges (not only the active ones: a neighbour
+        // of a marked edge splits too).
+        let n_before = mesh.triangles.len();
+        let mut next_active = Vec::new();
+        let mut replaced: Vec<Option<Vec<[u32; 3]>>> = vec![None; n_before];
+        for (t, slot) in replaced.iter_mut().enumerate() {
+            let tri = mesh.triangles[t];
+            let marked: [bool; 3] = std::array::from_fn(|k| {
+                edges
+                    .get(&edge_key(tri[k], tri[(k + 1) % 3], &pos))
+                    .is_some_and(|e| e.split)
+            });
+            let count = marked.iter().filter(|&&m| m).count();
+            if count == 0 {
+                continue;
+            }
+            // Midpoint vertex of edge k.
+            let mut m = [u32::MAX; 3];
+            for k in 0..3 {
+                if !marked[k] {
+                    continue;
+                }
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let vkey = (a.min(b), a.max(b));
+                m[k] = match mids.get(&vkey) {
+                    Some(&v) => v,
+                    None => {
+                        let key = edge_key(a, b, &pos);
+                        let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
+                        let (lo, hi) = if pa <= pb { (a, b) } else { (b, a) };
+                        let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
+                        let soft = &edges[&key].values;
+                        let (ua, ub) = (a as usize, b as usize);
+                        let mut vals = mesh.values[ua].clone();
+                        let mut irrs: Vec<(f64, f64)> = mesh.irradiance[ua]
+                            .iter()
+                            .zip(&mesh.irradiance[ub])
+                            .map(|(x, y)| (0.5 * (x.0 + y.0), 0.5 * (x.1 + y.1)))
+                            .collect();
+                        for (s, &l) in soft_lights.iter().enumerate() {
+                            let (v, unocc) = soft[s];
+                            vals[l] = v;
+                            irrs[l] = (unocc * v as f64, unocc);
+                        }
+                        let id = mesh.recipes.len() as u32;
+                        pos.push(eval(positions, &r));
+                        mesh.recipes.push(r);
+                        mesh.values.push(vals);
+                        mesh.irradiance.push(irrs);
+                        mids.insert(vkey, id);
+                        stats.edges_split += 1;
+                        id
+                    }
+                };
+            }
+            let [a, b, c] = tri;
+            let new: Vec<[u32; 3]> = match marked {
+                [true, true, true] => vec![
+                    [a, m[0], m[2]],
+                    [m[0], b, m[1]],
+                    [m[2], m[1], c],
+                    [m[0], m[1], m[2]],
+                ],
+                [true, false, false] => vec![[a, m[0], c], [m[0], b, c]],
+                [false, true, false] => vec![[b, m[1], a], [m[1], c, a]],
+                [false, false, true] => vec![[c, m[2], b], [m[2], a, b]],
+                // Two marked edges around corner `x` (edges x→y and w→x marked, with
+                // midpoints mxy, mwx): the corner's triangle, and the rest as two.
+                _ => {
+                    let k = (0..3)
+                        .find(|&k| marked[k] && marked[(k + 2) % 3])
+                        .unwrap_or(0);
+                    let (x, y, w) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                    let (mxy, mwx) = (m[k], m[(k + 2) % 3]);
+                    vec![[x, mxy, mwx], [mxy, y, w], [mxy, w, mwx]]
+                }
+            };
+            *slot = Some(new);
+        }
+        let mut split_any = false;
+        for (t, new) in replaced.into_iter().enumerate() {
+            let Some(new) = new else { continue };
+            split_any = true;
+            let face = mesh.faces[t];
+            let mut it = new.into_iter();
+            if let Some(first) = it.next() {
+                mesh.triangles[t] = first;
+                next_active.push(t);
+            }
+            for tri in it {
+                next_active.push(mesh.triangles.len());
+                mesh.triangles.push(tri);
+                mesh.faces.push(face);
+            }
+        }
+        if !split_any {
+            break;
+        }
+        stats.depth = depth;
+        stats.triangles_added += (mesh.triangles.len() - n_before) as u64;
+        next_active.sort_unstable();
+        active = next_active;
+    }
+    stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mid_recipe_merges_sources() {
+        let a = VertexRecipe {
+            src: [4, 7, 4],
+            weight: [0.75, 0.25, 0.0],
+        };
+        let b = VertexRecipe::original(7);
+        let m = mid_recipe(&a, &b);
+        assert_eq!(m.src[..2], [4, 7]);
+        assert_eq!(m.weight, [0.375, 0.625, 0.0]);
+        let c = VertexRecipe::original(9);
+        let m = mid_recipe(&a, &c);
+        assert_eq!(m.src, [4, 7, 9]);
+        assert_eq!(m.weight.iter().sum::<f64>(), 1.0);
+    }
+}

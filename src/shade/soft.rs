@@ -1,0 +1,388 @@
+//! Exact soft shadows of area lights and soft suns at a point: the emitter polygon minus the
+//! occluders' projections seen from the point, integrated in closed form.
+//!
+//! For a receiving point `c` (offset off its surface like a shadow ray's origin) and an
+//! emitter plane (the emitter's own plane; for a soft sun, the plane at unit distance toward
+//! the sun, where its disk of directions is a polygon of half-angle tangents):
+//! 1. the emitter polygon is clipped to the point's horizon (the receiver's tangent plane);
+//! 2. the occluder triangles in the shaft (a frustum from `c` through the emitter's
+//!    bounding rectangle, from the BVH) are clipped to the slab between `c` and the emitter
+//!    plane and projected from `c` onto that plane;
+//! 3. their union is subtracted from the emitter (`i_overlay`, a maintained polygon boolean
+//!    crate with exact integer snapping; hand-written clipping of thousands of overlapping
+//!    triangles is where robustness goes to die), and
+//! 4. the remaining polygons, holes negative, are integrated with Lambert's formula
+//!    ([`lambert`]): ∫ cos θ dω, the irradiance per unit radiance.
+//!
+//! The value is occluded ÷ unoccluded, as the sampled reference computes it by rays.
+
+use glam::{DVec2, DVec3};
+use i_overlay::core::fill_rule::FillRule;
+use i_overlay::core::overlay_rule::OverlayRule;
+use i_overlay::float::single::SingleFloatOverlay;
+
+use crate::accel::Bvh;
+use crate::geom::polygon::{clip_box, clip_half_plane, clip_half_space, lambert, signed_area};
+use crate::geom::{Aabb, Tolerance};
+use crate::reference::{Irradiance, ReceiverPoint};
+use crate::scene::{Emitter, Light};
+
+/// Exact shading of the soft lights of a bake.
+pub struct SoftShader<'a> {
+    /// Per light (report order): its emitter, `None` for hard lights.
+    emitters: Vec<Option<Emitter>>,
+    /// The occluder triangles, indexed as in `bvh`.
+    triangles: &'a [[DVec3; 3]],
+    bvh: &'a Bvh,
+    ray_offset: f64,
+}
+
+/// Statistics of one evaluation (summed by callers that report them).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PointStats {
+    /// Occluder triangles whose projection reached the emitter.
+    pub projected: u64,
+}
+
+impl<'a> SoftShader<'a> {
+    pub fn new(
+        lights: &[Light],
+        triangles: &'a [[DVec3; 3]],
+        bvh: &'a Bvh,
+        tolerance: &Tolerance,
+    ) -> SoftShader<'a> {
+        SoftShader {
+            emitters: lights
+                .iter()
+                .map(|l| Emitter::of(l, tolerance.eps))
+                .collect(),
+            triangles,
+            bvh,
+            ray_offset: tolerance.ray_offset,
+        }
+    }
+
+    /// Whether light `l` is soft (shaded here).
+    pub fn is_soft(&self, l: usize) -> bool {
+        self.emitters.get(l).is_some_and(Option::is_some)
+    }
+
+    /// The exact irradiance from soft light `l` at `point`, with and without occluders, and
+    /// whether the point faces away on an oriented surface (as [`crate::reference::Sampler`]
+    /// defines it). A hard light gives [`Irradiance::NONE`].
+    pub fn irradiance(&self, point: &ReceiverPoint, l: usize) -> (Irradiance, bool) {
+        match self.emitters.get(l).and_then(Option::as_ref) {
+            Some(e) => {
+                let (irr, away, _) = self.evaluate(point, e);
+                (irr, away)
+            }
+            None => (Irradiance::NONE, false),
+        }
+    }
+
+    /// [`Self::irradiance`] with statistics.
+    pub fn evaluate(&self, point: &ReceiverPoint, e: &Emitter) -> (Irradiance, bool, PointStats) {
+        let mut stats = PointStats::default();
+        let p = point.position;
+        let toward = if e.distant {
+            -e.direction
+        } else {
+            (e.origin - p).normalize_or_zero()
+        };
+        let facing = point.normal.dot(toward);
+        let side = if point.oriented || facing >= 0.0 {
+            point.normal
+        } else {
+            -point.normal
+        };
+        let facing_away = point.oriented && facing <= 0.0;
+        let c = p + side * self.ray_offset;
+
+        // The projection plane: origin `o`, depth axis `m` (from c toward the plane), depth h.
+        let m = -e.direction;
+        let (o, h) = if e.distant {
+            (c + m, 1.0)
+        } else {
+            let h = (c - e.origin).dot(e.direction);
+            if !(h > self.ray_offset) {
+                return (Irradiance::NONE, facing_away, stats); // behind the emitter
+            }
+            (e.origin, h)
+        };
+        let to_plane = o - c;
+        let w3 = |q: DVec2| to_plane + e.ex * q.x + e.ey * q.y;
+
+        // 1. The emitter above the horizon.
+        let (a0, au, av) = (side.dot(to_plane), side.dot(e.ex), side.dot(e.ey));
+        let lit = clip_half_plane(&e.polygon, |q| a0 + au * q.x + av * q.y);
+        let norm = if e.distant { e.solid_angle } else { 1.0 };
+        let unoccluded = if lit.len() >= 3 {
+            lambert(lit.iter().map(|&q| w3(q)), side).abs() / norm
+        } else {
+            0.0
+        };
+        if !(unoccluded > 0.0) {
+            return (Irradiance::NONE, facing_away, stats);
+        }
+
+        // 2. Occluders in the frustum through the emitter's bounding rectangle.
+        let (mut lo, mut hi) = (lit[0], lit[0]);
+        for q in &lit {
+            lo = lo.min(*q);
+            hi = hi.max(*q);
+        }
+        let rect = [
+            DVec2::new(lo.x, lo.y),
+            DVec2::new(hi.x, lo.y),
+            DVec2::new(hi.x, hi.y),
+            DVec2::new(lo.x, hi.y),
+        ];
+        let centre = w3((lo + hi) * 0.5);
+        let mut planes: Vec<(DVec3, f64)> = Vec::with_capacity(6);
+        for k in 0..4 {
+            let n = w3(rect[k]).cross(w3(rect[(k + 1) % 4]));
+            let n = if n.dot(centre) < 0.0 { -n } else { n };
+            planes.push((n, n.dot(c)));
+        }
+        let near = self.ray_offset;
+        planes.push((m, m.dot(c) + near));
+        if !e.distant {
+            planes.push((-m, -(m.dot(c) + h - near)));
+        }
+        let box_inside = |b: &Aabb| {
+            planes.iter().all(|(n, d)| {
+                let x = DVec3::new(
+                    if n.x > 0.0 { b.max.x } else { b.min.x },
+                    if n.y > 0.0 { b.max.y } else { b.min.y },
+                    if n.z > 0.0 { b.max.z } else { b.min.z },
+                );
+                n.dot(x) >= *d
+            })
+        };
+        let margin = (hi - lo).max_element() * 1e-6;
+        let (blo, bhi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
+        let mut clips: Vec<Vec<[f64; 2]>> = Vec::new();
+        self.bvh.query_where(box_inside, |id| {
+            let t = &self.triangles[id as usize];
+            let depth = |x: DVec3| (x - c).dot(m);
+            let mut poly = clip_half_space(t, |x| depth(x) - near);
+            if !e.distant {
+                poly = clip_half_space(&poly, |x| h - near - depth(x));
+            }
+            if poly.len() < 3 {
+                return;
+            }
+            let proj: Vec<DVec2> = poly
+                .iter()
+                .map(|&x| {
+                    let q = (x - c) * (h / depth(x)) - to_plane;
+                    DVec2::new(q.dot(e.ex), q.dot(e.ey))
+                })
+                .collect();
+            let mut cut = clip_box(&proj, blo, bhi);
+            if cut.len() < 3 {
+                return;
+            }
+            let area = signed_area(&cut);
+            if area == 0.0 || !area.is_finite() {
+                return;
+            }
+            if area < 0.0 {
+                cut.reverse();
+            }
+            stats.projected += 1;
+            clips.push(cut.iter().map(|q| [q.x, q.y]).collect());
+        });
+        if clips.is_empty() {
+            let irr = Irradiance {
+                occluded: unoccluded,
+                unoccluded,
+                rays: 0,
+            };
+            return (irr, facing_away, stats);
+        }
+
+        // 3–4. Emitter minus the union of the projections, integrated.
+        let subject: Vec<[f64; 2]> = lit.iter().map(|q| [q.x, q.y]).collect();
+        let shapes = subject.overlay(&clips, OverlayRule::Difference, FillRule::NonZero);
+        let mut visible = 0.0;
+        for shape in &shapes {
+            for (k, contour) in shape.iter().enumerate() {
+                let e3 = lambert(contour.iter().map(|q| w3(DVec2::new(q[0], q[1]))), side).abs();
+                visible += if k == 0 { e3 } else { -e3 };
+            }
+        }
+        let occluded = (visible / norm).clamp(0.0, unoccluded);
+        let irr = Irradiance {
+            occluded,
+            unoccluded,
+            rays: 0,
+        };
+        (irr, facing_away, stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::EpsilonSpec;
+    use crate::reference::Sampler;
+    use crate::scene::{LightKind, LightSource};
+
+    fn rect_light(w: f64, h: f64, at: DVec3) -> Light {
+        Light {
+            name: "rect".into(),
+            source: LightSource::CommandLine,
+            kind: LightKind::Rect {
+                width: w,
+                height: h,
+            },
+            color: DVec3::ONE,
+            intensity: 1.0,
+            position: at,
+            direction: DVec3::NEG_Y,
+            x_axis: DVec3::X,
+            y_axis: DVec3::NEG_Z,
+            range: None,
+            polygon: Vec::new(),
+        }
+    }
+
+    fn quad(y: f64, x0: f64, x1: f64, z0: f64, z1: f64) -> [[DVec3; 3]; 2] {
+        let p = [
+            DVec3::new(x0, y, z0),
+            DVec3::new(x1, y, z0),
+            DVec3::new(x1, y, z1),
+            DVec3::new(x0, y, z1),
+        ];
+        [[p[0], p[1], p[2]], [p[0], p[2], p[3]]]
+    }
+
+    fn up(x: f64, z: f64) -> ReceiverPoint {
+        ReceiverPoint {
+            position: DVec3::new(x, 0.0, z),
+            normal: DVec3::Y,
+            oriented: false,
+        }
+    }
+
+    /// Point-to-parallel-rectangle form factor, point below a corner (a × b at height c).
+    fn corner_form_factor(a: f64, b: f64, c: f64) -> f64 {
+        let (x, y) = (a / c, b / c);
+        let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * std::f64::consts::PI)
+    }
+
+    fn compare_with_rays(lights: &[Light], tris: &[[DVec3; 3]], points: &[ReceiverPoint]) {
+        let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 10.0);
+        let bvh = Bvh::build(tris);
+        let soft = SoftShader::new(lights, tris, &bvh, &tol);
+        let sampler = Sampler {
+            occluders: &bvh,
+            tolerance: &tol,
+            area_samples: 16384,
+        };
+        for (i, p) in points.iter().enumerate() {
+            let (a, away) = soft.irradiance(p, 0);
+            let (s, _) = sampler.irradiance(p, &lights[0], i as u64);
+            let (va, vs) = (a.visibility(away), s.visibility(away));
+            assert!(
+                (a.unoccluded - s.unoccluded).abs() <= 0.02 * s.unoccluded + 1e-12,
+                "{i}: unoccluded {} vs {}",
+                a.unoccluded,
+                s.unoccluded
+            );
+            assert!(
+                (va - vs).abs() < 0.01,
+                "{i} at {}: exact {va} sampled {vs}",
+                p.position
+            );
+            assert!((0.0..=1.0).contains(&va));
+        }
+    }
+
+    #[test]
+    fn unoccluded_rect_is_the_closed_form() {
+        let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 10.0);
+        let bvh = Bvh::build(&[]);
+        // 1 × 2 light at height 1, the point below its corner.
+        let light = rect_light(1.0, 2.0, DVec3::new(0.5, 1.0, -1.0));
+        let soft = SoftShader::new(std::slice::from_ref(&light), &[], &bvh, &tol);
+        let (irr, _) = soft.irradiance(&up(0.0, 0.0), 0);
+        let want = std::f64::consts::PI * corner_form_factor(1.0, 2.0, 1.0);
+        assert!(
+            (irr.unoccluded - want).abs() < 1e-7,
+            "{} {want}",
+            irr.unoccluded
+        );
+        assert_eq!(irr.occluded, irr.unoccluded);
+        // Above the light: nothing.
+        let above = ReceiverPoint {
+            position: DVec3::new(0.0, 2.0, 0.0),
+            ..up(0.0, 0.0)
+        };
+        assert_eq!(soft.irradiance(&above, 0).0.unoccluded, 0.0);
+    }
+
+    #[test]
+    fn half_and_fully_occluded_points() {
+        let light = rect_light(1.0, 1.0, DVec3::new(0.0, 2.0, 0.0));
+        // A blocker at height 1 covering x < 0 entirely (far beyond the light's shaft).
+        let tris = quad(1.0, -10.0, 0.0, -10.0, 10.0);
+        let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 10.0);
+        let bvh = Bvh::build(&tris);
+        let lights = [light];
+        let soft = SoftShader::new(&lights, &tris, &bvh, &tol);
+        // Directly below the blocker's edge: exactly half the light (by symmetry).
+        let (irr, _) = soft.irradiance(&up(0.0, 0.0), 0);
+        assert!((irr.visibility(false) - 0.5).abs() < 1e-9, "{irr:?}");
+        // Far under the blocker: umbra; far outside: fully lit.
+        assert_eq!(soft.irradiance(&up(-3.0, 0.0), 0).0.visibility(false), 0.0);
+        assert_eq!(soft.irradiance(&up(3.0, 0.0), 0).0.visibility(false), 1.0);
+    }
+
+    #[test]
+    fn exact_matches_many_rays_with_overlapping_occluders() {
+        let light = rect_light(1.0, 0.6, DVec3::new(0.0, 2.0, 0.0));
+        let mut tris: Vec<[DVec3; 3]> = Vec::new();
+        tris.extend(quad(1.0, -0.6, 0.1, -0.3, 0.4));
+        tris.extend(quad(1.3, -0.2, 0.5, -0.5, 0.1)); // overlaps the first in projection
+                                                      // A tilted triangle crossing the point's level would be clipped: one below the
+                                                      // receiver plane and above it.
+        tris.push([
+            DVec3::new(0.4, -0.5, 0.3),
+            DVec3::new(0.9, 1.5, 0.3),
+            DVec3::new(0.9, 1.5, 0.8),
+        ]);
+        let points: Vec<ReceiverPoint> = (0..12)
+            .map(|i| {
+                let t = i as f64 / 11.0;
+                up(-1.2 + 2.4 * t, 0.5 - t)
+            })
+            .collect();
+        compare_with_rays(&[light], &tris, &points);
+    }
+
+    #[test]
+    fn tilted_receiver_and_disk_and_soft_sun() {
+        let tris: Vec<[DVec3; 3]> = quad(1.0, -0.3, 0.3, -0.2, 0.2).to_vec();
+        let tilted = |x: f64| ReceiverPoint {
+            position: DVec3::new(x, 0.0, 0.1),
+            normal: DVec3::new(0.6, 0.8, 0.0),
+            oriented: true,
+        };
+        let points: Vec<ReceiverPoint> = (0..8).map(|i| tilted(-1.0 + 0.3 * i as f64)).collect();
+        let mut disk = rect_light(1.0, 1.0, DVec3::new(0.2, 2.0, 0.0));
+        disk.kind = LightKind::Disk { diameter: 1.2 };
+        compare_with_rays(&[disk], &tris, &points);
+        let sun = Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: 20f64.to_radians(),
+            },
+            direction: DVec3::new(0.2, -1.0, 0.1).normalize(),
+            ..rect_light(1.0, 1.0, DVec3::ZERO)
+        };
+        let points: Vec<ReceiverPoint> = (0..10).map(|i| up(-0.5 + 0.1 * i as f64, 0.05)).collect();
+        compare_with_rays(&[sun], &tris, &points);
+    }
+}
