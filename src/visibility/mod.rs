@@ -8,7 +8,9 @@
 //! same point).
 
 pub mod family;
+pub mod fatray;
 pub mod intersect;
+pub mod predicates;
 pub mod silhouette;
 pub mod swath;
 

@@ -5,6 +5,7 @@
 use glam::DVec3;
 
 use super::family::LineFamily;
+use super::predicates::{covers_full_turn, Arc};
 
 /// What an edge is to the family's lines through it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,6 +54,85 @@ pub fn classify_edge(
     }
 }
 
+/// Float slack (relative to the lengths involved, not ε) for [`surface_continues`].
+pub const FOLD_SLACK: f64 = 1e-9;
+
+/// Whether the surface continues across edge `a`–`b` for lines along `dir`: some opposite
+/// vertex of its faces lies strictly on each side of the plane through the edge and the
+/// line (beyond rounding, [`FOLD_SLACK`]). Unlike [`classify_edge`] this does not snap faces
+/// within ε of the plane onto it, so it stays meaningful for faces smaller than ε (the
+/// multi-face grows across such edges).
+pub fn surface_continues(a: DVec3, b: DVec3, opposite: &[DVec3], dir: DVec3) -> bool {
+    let normal = (b - a).cross(dir);
+    let Some(n) = normal.try_normalize() else {
+        return false;
+    };
+    let (mut above, mut below) = (false, false);
+    for c in opposite {
+        let r = *c - a;
+        let h = n.dot(r);
+        let slack = FOLD_SLACK * r.length();
+        above |= h > slack;
+        below |= h < -slack;
+    }
+    above && below
+}
+
+/// What a vertex is to a line through it (the paper's Fig. 6c).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VertexRole {
+    /// The projected face wedges leave a gap: the line grazes the surface there.
+    Generator,
+    /// The wedges close a full turn: the line enters the surface.
+    Blocker,
+}
+
+/// Float slack (relative to an edge's length, not ε): an edge of the vertex whose projection
+/// along the line is shorter than this fraction of it runs along the line, and its faces'
+/// wedges have no direction there.
+pub const ALONG_SLACK: f64 = 1e-9;
+
+/// The vertex test: projects the faces around vertex `v` — each given by its two other
+/// corners `wedges[i]` — onto the plane perpendicular to `dir`; each face is a slice of pie
+/// around `v`; if the slices in contact close the whole turn, the vertex is a blocker for
+/// lines along `dir` through it, else a generator (a silhouette vertex). Faces edge-on to
+/// the line (a corner's edge along it, or a wedge of zero opening) are segments and cover
+/// nothing. Arcs in contact are joined within [`super::predicates::ANGLE_SLACK`].
+pub fn classify_vertex(v: DVec3, wedges: &[[DVec3; 2]], dir: DVec3) -> VertexRole {
+    let Some(d) = dir.try_normalize() else {
+        return VertexRole::Generator;
+    };
+    let helper = if d.x.abs() <= d.y.abs() && d.x.abs() <= d.z.abs() {
+        DVec3::X
+    } else if d.y.abs() <= d.z.abs() {
+        DVec3::Y
+    } else {
+        DVec3::Z
+    };
+    let u = d.cross(helper).normalize();
+    let w = d.cross(u);
+    let proj = |x: DVec3| {
+        let r = x - v;
+        let p = glam::DVec2::new(r.dot(u), r.dot(w));
+        (p.length() > ALONG_SLACK * r.length()).then_some(p)
+    };
+    let arcs: Vec<Arc> = wedges
+        .iter()
+        .filter_map(|[a, b]| {
+            let (pa, pb) = (proj(*a)?, proj(*b)?);
+            let arc = Arc::between(pa, pb);
+            // A face whose wedge opens a half turn or nothing is edge-on: a segment.
+            let c = pa.x * pb.y - pa.y * pb.x;
+            (c.abs() > ALONG_SLACK * pa.length() * pb.length()).then_some(arc)
+        })
+        .collect();
+    if covers_full_turn(&arcs) {
+        VertexRole::Blocker
+    } else {
+        VertexRole::Generator
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -77,6 +157,65 @@ mod tests {
         assert_eq!(
             classify_edge(a, b, &ground[..1], &down, EPS),
             EdgeRole::Generator
+        );
+    }
+
+    /// The fan of a vertex at the origin: corners on a ring at heights `h(k)`.
+    fn fan(n: usize, h: impl Fn(usize) -> f64) -> Vec<[DVec3; 2]> {
+        let ring: Vec<DVec3> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                DVec3::new(a.cos(), h(k), a.sin())
+            })
+            .collect();
+        (0..n).map(|k| [ring[k], ring[(k + 1) % n]]).collect()
+    }
+
+    #[test]
+    fn vertex_wedges_closing_a_full_turn_block() {
+        let down = DVec3::NEG_Y;
+        // Flat ground and a cone's apex seen along its axis: the pie is whole.
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &fan(6, |_| 0.0), down),
+            VertexRole::Blocker
+        );
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &fan(7, |_| -1.0), down),
+            VertexRole::Blocker
+        );
+        // The same apex seen from the side: every face lies below it, the pie is open.
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &fan(7, |_| -1.0), DVec3::X),
+            VertexRole::Generator
+        );
+        // A cube's corner seen along the vertical: one face lies flat (a quarter turn), the
+        // two sides are edge-on. A silhouette vertex.
+        let corner = [
+            [DVec3::X, DVec3::Z],
+            [DVec3::X, DVec3::NEG_Y],
+            [DVec3::Z, DVec3::NEG_Y],
+        ];
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &corner, down),
+            VertexRole::Generator
+        );
+        // An open fan: the ground's corner vertex (three quarters of a turn).
+        let mut open = fan(4, |_| 0.0);
+        open.pop();
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &open, down),
+            VertexRole::Generator
+        );
+        // Order of the faces and of each face's corners does not matter.
+        let mut shuffled: Vec<[DVec3; 2]> = fan(6, |_| 0.0)
+            .into_iter()
+            .rev()
+            .map(|[a, b]| [b, a])
+            .collect();
+        shuffled.swap(0, 3);
+        assert_eq!(
+            classify_vertex(DVec3::ZERO, &shuffled, down),
+            VertexRole::Blocker
         );
     }
 
