@@ -20,8 +20,8 @@ use glam::{DMat4, DVec3};
 use crate::geom::Aabb;
 
 pub use accessor::{read_accessor, read_indices, AccessorData, MAX_UNBACKED_VALUES};
-pub(crate) use file::read_regular_file;
 pub use emitters::{emissive_lights, Emitter};
+pub(crate) use file::read_regular_file;
 pub use file::{uri_file_path, GltfFile};
 pub use ground::{with_ground_plane, GROUND_NAME};
 pub use load::{load, load_file, MAX_NODE_PATH_BYTES, MAX_SCENE_TRIANGLES, MAX_SCENE_VERTICES};
