@@ -1153,7 +1153,7 @@ mod tests {
             let bvh = Bvh::build(&tris);
             for _ in 0..50 {
                 let s = rng.f();
-                let target = if rng.next() % 8 == 0 {
+                let target = if rng.next().is_multiple_of(8) {
                     a
                 } else {
                     a + (b - a) * s

@@ -133,7 +133,7 @@ struct BinBuilder {
 
 impl BinBuilder {
     fn align(&mut self, to: usize) {
-        while self.bin.len() % to != 0 {
+        while !self.bin.len().is_multiple_of(to) {
             self.bin.push(0);
         }
     }
@@ -292,7 +292,7 @@ pub fn write(
     //    the original views stay aligned.
     let mut base = Vec::with_capacity(file.buffers.len());
     for data in &file.buffers {
-        while bin.len() % 16 != 0 {
+        while !bin.len().is_multiple_of(16) {
             bin.push(0);
         }
         base.push(bin.len());

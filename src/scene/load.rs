@@ -651,7 +651,7 @@ fn expand(
     let degenerate = |t: &[u32; 3]| t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
     match mode {
         Mode::Triangles => {
-            if n % 3 != 0 {
+            if !n.is_multiple_of(3) {
                 warnings.push(format!(
                     "{element}: {n} vertices/indices is not a multiple of 3; the last {} are ignored",
                     n % 3

@@ -33,7 +33,7 @@ pub(crate) struct Bin {
 impl Bin {
     /// Adds a view holding `data` and returns its index.
     pub fn view(&mut self, data: &[u8]) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         self.views
@@ -87,7 +87,7 @@ impl Bin {
 /// A GLB container around `json` and an optional BIN chunk.
 pub(crate) fn glb(json: &str, bin: Option<&[u8]>) -> Vec<u8> {
     let mut j = json.as_bytes().to_vec();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut out = Vec::new();

@@ -196,7 +196,7 @@ fn glb_chunks_that_disagree_with_the_json() {
         .to_vec();
     chunk.extend_from_slice(b"JSON");
     chunk.extend_from_slice(&j);
-    while chunk.len() % 4 != 0 {
+    while !chunk.len().is_multiple_of(4) {
         chunk.push(b' ');
     }
     two.extend_from_slice(&chunk);
@@ -497,7 +497,7 @@ fn corrupting_any_byte_never_panics() {
         for v in [0u8, 0xFF, bytes[at].wrapping_add(1)] {
             let mut b = bytes.clone();
             b[at] = v;
-            if load_and_bake(&b, (at + v as usize) % 4 == 0) {
+            if load_and_bake(&b, (at + v as usize).is_multiple_of(4)) {
                 loaded += 1;
             }
         }
