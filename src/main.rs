@@ -70,7 +70,8 @@ struct SweepArgs {
         long,
         value_name = "LIST",
         value_delimiter = ',',
-        default_value = "1e-5,1e-4,1e-3"
+        default_value = "1e-5,1e-4,1e-3",
+        allow_hyphen_values = true
     )]
     epsilon_rel: Vec<f64>,
     /// Sampled baseline bakes at these --subdivide levels.
@@ -153,14 +154,16 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
         args.input.with_file_name(format!("{stem}_sweep"))
     });
     let table = !args.quiet && !args.json;
-    if table {
-        eprintln!("{}", epsbake::sweep::table_header());
-    }
     let run = || {
+        let mut rows = 0;
         let mut each = |r: &epsbake::sweep::SettingResult| {
             if table {
+                if rows == 0 {
+                    eprintln!("{}", epsbake::sweep::table_header());
+                }
                 eprintln!("{}", epsbake::sweep::table_row(r));
             }
+            rows += 1;
         };
         epsbake::sweep::sweep_file(&args.input, &out, &opts, &mut each)
     };

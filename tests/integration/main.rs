@@ -7,4 +7,5 @@ mod determinism;
 mod preview;
 mod roundtrip;
 mod sampled;
+mod sweep;
 mod util;
