@@ -91,6 +91,9 @@ struct SweepArgs {
     /// Truth: the seed of the points.
     #[arg(long, value_name = "N", default_value_t = 7)]
     seed: u64,
+    /// Bakes per setting; times are medians.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    runs: usize,
     /// Error-map resolution: at most this many cells (0: no error maps).
     #[arg(long, value_name = "N", default_value_t = 40_000)]
     map_cells: usize,
@@ -147,6 +150,7 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
             seed: args.seed,
         },
         map_cells: args.map_cells,
+        runs: args.runs,
         ..Default::default()
     };
     let out = args.out.unwrap_or_else(|| {

@@ -39,6 +39,8 @@ pub struct SweepOptions {
     /// Error-map cells (the receivers subdivided to at most this many triangles); 0: no maps.
     pub map_cells: usize,
     pub map_size: (u32, u32),
+    /// Bakes per setting; times are their median (outputs are identical).
+    pub runs: usize,
 }
 
 impl Default for SweepOptions {
@@ -54,6 +56,7 @@ impl Default for SweepOptions {
             },
             map_cells: 40_000,
             map_size: (480, 360),
+            runs: 1,
         }
     }
 }
@@ -144,6 +147,8 @@ pub struct SweepReport {
     pub truth_unlit_points: usize,
     pub truth_s: f64,
     pub load_s: f64,
+    /// Bakes per setting (times are medians).
+    pub runs: usize,
     /// Peaks are per setting (false: the system refused to reset the high-water mark, so
     /// each peak is the process's so far).
     pub peak_per_setting: bool,
@@ -301,10 +306,30 @@ pub fn run_setting(
     let scene = &input.scene;
     let hard_only = input.lights.iter().all(|l| !l.kind.is_area());
     let before = memory::resident_kib();
-    let t = Instant::now();
-    let bake = crate::bake(scene, bake_opts, &NoProgress)?;
-    let total_s = t.elapsed().as_secs_f64();
-    let peak = memory::peak_kib();
+    let mut times = Vec::new();
+    let mut stage_times = Vec::new();
+    let mut kept: Option<crate::Bake> = None;
+    let mut peak = 0;
+    for _ in 0..opts.runs.max(1) {
+        // The previous run's result goes first, so the peak is that of one bake.
+        drop(kept.take());
+        let t = Instant::now();
+        let b = crate::bake(scene, bake_opts, &NoProgress)?;
+        times.push(t.elapsed().as_secs_f64());
+        peak = peak.max(memory::peak_kib());
+        stage_times.push((
+            b.prepare_s,
+            b.bake_s,
+            b.analytic.map(|a| (a.visibility_s, a.refacet_shade_s)),
+        ));
+        kept = Some(b);
+    }
+    let bake = kept.expect("at least one run");
+    let total_s = median(&times);
+    let stage = |f: fn(&(f64, f64, Option<(f64, f64)>)) -> Option<f64>| -> Option<f64> {
+        let v: Vec<f64> = stage_times.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| median(&v))
+    };
     let mut output_triangles = 0;
     let mut output_vertices = 0;
     for b in &bake.primitives {
@@ -335,10 +360,10 @@ pub fn run_setting(
         } else {
             0
         },
-        prepare_s: bake.prepare_s,
-        bake_s: bake.bake_s,
-        visibility_s: stats.map(|s| s.visibility_s),
-        refacet_shade_s: stats.map(|s| s.refacet_shade_s),
+        prepare_s: stage(|s| Some(s.0)).unwrap_or(0.0),
+        bake_s: stage(|s| Some(s.1)).unwrap_or(0.0),
+        visibility_s: stage(|s| s.2.map(|a| a.0)),
+        refacet_shade_s: stage(|s| s.2.map(|a| a.1)),
         total_s,
         peak_rss_kib: peak,
         bake_rss_kib: peak.saturating_sub(before),
@@ -356,6 +381,12 @@ pub fn run_setting(
         }),
     };
     Ok((result, map))
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// A colour ramp for |error| ∈ [0, 1] (black → purple → orange → pale yellow, after
@@ -477,6 +508,7 @@ pub fn sweep_file(
             .count(),
         truth_s: prepared.truth_s,
         load_s: prepared.load_s,
+        runs: opts.runs.max(1),
         peak_per_setting,
         settings: results,
     };
