@@ -317,16 +317,17 @@ pub fn run_setting(
         let b = crate::bake(scene, bake_opts, &NoProgress)?;
         times.push(t.elapsed().as_secs_f64());
         peak = peak.max(memory::peak_kib());
-        stage_times.push((
-            b.prepare_s,
-            b.bake_s,
-            b.analytic.map(|a| (a.visibility_s, a.refacet_shade_s)),
-        ));
+        stage_times.push(StageTimes {
+            prepare_s: b.prepare_s,
+            bake_s: b.bake_s,
+            visibility_s: b.analytic.map(|a| a.visibility_s),
+            refacet_shade_s: b.analytic.map(|a| a.refacet_shade_s),
+        });
         kept = Some(b);
     }
     let bake = kept.expect("at least one run");
     let total_s = median(&times);
-    let stage = |f: fn(&(f64, f64, Option<(f64, f64)>)) -> Option<f64>| -> Option<f64> {
+    let stage = |f: fn(&StageTimes) -> Option<f64>| -> Option<f64> {
         let v: Vec<f64> = stage_times.iter().filter_map(f).collect();
         (!v.is_empty()).then(|| median(&v))
     };
@@ -360,10 +361,10 @@ pub fn run_setting(
         } else {
             0
         },
-        prepare_s: stage(|s| Some(s.0)).unwrap_or(0.0),
-        bake_s: stage(|s| Some(s.1)).unwrap_or(0.0),
-        visibility_s: stage(|s| s.2.map(|a| a.0)),
-        refacet_shade_s: stage(|s| s.2.map(|a| a.1)),
+        prepare_s: stage(|s| Some(s.prepare_s)).unwrap_or(0.0),
+        bake_s: stage(|s| Some(s.bake_s)).unwrap_or(0.0),
+        visibility_s: stage(|s| s.visibility_s),
+        refacet_shade_s: stage(|s| s.refacet_shade_s),
         total_s,
         peak_rss_kib: peak,
         bake_rss_kib: peak.saturating_sub(before),
@@ -381,6 +382,14 @@ pub fn run_setting(
         }),
     };
     Ok((result, map))
+}
+
+/// One bake's stage times (analytic stages only for analytic bakes).
+struct StageTimes {
+    prepare_s: f64,
+    bake_s: f64,
+    visibility_s: Option<f64>,
+    refacet_shade_s: Option<f64>,
 }
 
 fn median(v: &[f64]) -> f64 {
