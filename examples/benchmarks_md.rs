@@ -169,6 +169,16 @@ fn main() {
         );
     }
 
+    if docs.join("bunny_preview.png").exists() {
+        let _ = write!(
+            md,
+            "\n`epsbake preview --edges` of the bunny + ground baked analytic (sun along \
+             (0.3, −1, 0.2)): the re-facetization follows the shadow boundaries.\n\n\
+             ![bunny preview]({}/bunny_preview.png)\n",
+            docs_rel.display()
+        );
+    }
+
     // Per scene: every setting, plots, error maps.
     md.push_str("\n## Per scene\n");
     for (name, title, command, r) in &cases {

@@ -32,7 +32,7 @@ else
   truth=(--truth-points 20000 --map-cells 40000 --runs 3)
   cases=(
     "box_on_plane|box on plane (fixture)|fixtures/box_on_plane.glb|--subdivide-levels 0,1,2,3,4"
-    "cube_of_cubes|cube of cubes 10³ (fixture)|fixtures/cube_of_cubes.glb|--subdivide-levels 0,1,2,3"
+    "cube_of_cubes|cube of cubes 10³ (fixture)|fixtures/cube_of_cubes.glb|--subdivide-levels 0,1,2"
     "rect_light|rect light over plane (fixture, area light)|fixtures/rect_light_over_plane.glb|--subdivide-levels 0,1,2,3 --truth-rays 256"
     "bunny|bunny + ground|$scenes/stanford-bunny/bun_zipper.glb|${sun[*]} --subdivide-levels 0,1,2,3"
     "dandelion|dandelion + ground|$scenes/polyhaven-dandelion_01/dandelion_01.gltf|${sun[*]} --subdivide-levels 0,1,2,3"
@@ -51,5 +51,13 @@ for c in "${cases[@]}"; do
   "$bin" "${args[@]}"
   specs+=("$name|$title|epsbake ${args[*]/#$out\//DIR/}")
 done
+if [[ "${EPSBAKE_BENCH_QUICK:-}" != 1 ]]; then
+  # A picture of the analytic result: the bunny's shadow, re-facetization drawn.
+  "$bin" bake "$scenes/stanford-bunny/bun_zipper.glb" -o "$out/bunny_analytic.glb" --method analytic \
+    "${sun[@]}" -q
+  mkdir -p "$docs"
+  "$bin" preview "$out/bunny_analytic.glb" -o "$docs/bunny_preview.png" --edges --width 640 --height 480 \
+    --camera eye=0.2,0.25,0.3,target=-0.01,0.07,0,fov=40 -q
+fi
 "$md_tool" "$out" "$md" "$docs" "${specs[@]}"
 echo "wrote $md" >&2

@@ -58,6 +58,9 @@ pub struct RasterOptions {
     pub edge_color: DVec3,
     /// Edge half-width in pixels.
     pub edge_half_width: f64,
+    /// Triangles covering fewer pixels than this get no edges: on a dense mesh the lines
+    /// would fill the picture, hiding the colours they outline.
+    pub edge_min_area: f64,
 }
 
 impl RasterOptions {
@@ -69,6 +72,7 @@ impl RasterOptions {
             background: DVec3::new(0.18, 0.2, 0.24),
             edge_color: DVec3::new(0.05, 0.35, 0.9),
             edge_half_width: 0.5,
+            edge_min_area: 24.0,
         }
     }
 }
@@ -203,6 +207,7 @@ fn draw(p: &[Projected; 3], opts: &RasterOptions, depth: &mut [f64], color: &mut
         ((p[1].x - p[0].x).hypot(p[1].y - p[0].y)).max(1e-12),
     ];
     let row = opts.width as usize;
+    let draw_edges = opts.edges && area.abs() * 0.5 >= opts.edge_min_area;
     for py in min_y as usize..max_y as usize {
         let y = py as f64 + 0.5;
         for px in min_x as usize..max_x as usize {
@@ -227,7 +232,7 @@ fn draw(p: &[Projected; 3], opts: &RasterOptions, depth: &mut [f64], color: &mut
             let c =
                 (p[0].color_over_w * e[0] + p[1].color_over_w * e[1] + p[2].color_over_w * e[2])
                     / inv_w;
-            let on_edge = opts.edges
+            let on_edge = draw_edges
                 && (0..3).any(|i| e[i] * area.abs() / edge_len[i] <= opts.edge_half_width);
             color[k] = if on_edge { opts.edge_color } else { c };
         }

@@ -152,8 +152,9 @@ pub struct TruthGrid {
     pub corners: Vec<[DVec3; 3]>,
 }
 
-/// Subdivides each receiving instance (the same level for all) so the map has at most
-/// `max_cells` cells, then samples the truth at the centroids.
+/// Subdivides each receiving instance so the map has about `max_cells` cells, shared by
+/// area (a large ground gets fine cells even beside a dense asset), then samples the truth at
+/// the centroids.
 pub fn draw_grid(
     scene: &Scene,
     receivers: &[usize],
@@ -163,18 +164,32 @@ pub fn draw_grid(
     settings: &TruthSettings,
     max_cells: usize,
 ) -> TruthGrid {
-    let input: usize = receivers
-        .iter()
-        .map(|&i| scene.instances[i].triangles.len())
-        .sum();
-    let mut level = 0;
-    while level < 6 && input.saturating_mul(4usize.pow(level + 1)) <= max_cells {
-        level += 1;
-    }
+    let area = |i: usize| -> f64 {
+        let inst = &scene.instances[i];
+        inst.triangles
+            .iter()
+            .map(|t| {
+                let p = t.map(|v| inst.positions[v as usize]);
+                (p[1] - p[0]).cross(p[2] - p[0]).length() * 0.5
+            })
+            .filter(|a| a.is_finite())
+            .sum()
+    };
+    let areas: Vec<f64> = receivers.iter().map(|&i| area(i)).collect();
+    let total_area: f64 = areas.iter().sum();
     let mut placed = Vec::new();
     let mut corners = Vec::new();
-    for &i in receivers {
+    for (&i, &a) in receivers.iter().zip(&areas) {
         let inst = &scene.instances[i];
+        let budget = if total_area > 0.0 {
+            max_cells as f64 * a / total_area
+        } else {
+            0.0
+        };
+        let mut level = 0;
+        while level < 6 && (inst.triangles.len() * 4usize.pow(level + 1)) as f64 <= budget {
+            level += 1;
+        }
         let s = subdivide::subdivide(&inst.positions, &inst.triangles, level);
         let pos: Vec<DVec3> = s
             .vertices
