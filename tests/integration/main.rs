@@ -8,4 +8,5 @@ mod hostile;
 mod preview;
 mod roundtrip;
 mod sampled;
+mod sweep;
 mod util;
