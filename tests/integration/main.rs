@@ -5,6 +5,7 @@ mod bad_input;
 mod cli;
 mod determinism;
 mod hostile;
+mod properties;
 mod robust;
 mod roundtrip;
 mod sampled;
