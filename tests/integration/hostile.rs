@@ -73,6 +73,11 @@ fn assert_refused_bounded(input: &Path, needles: &[&str], max_rss_kb: u64) -> u6
         assert!(stderr.contains(n), "mentions {n:?}: {stderr}");
     }
     assert!(rss <= max_rss_kb, "{}: peak {rss} KB", input.display());
+    eprintln!(
+        "{}: refused, peak {rss} KB: {}",
+        input.display(),
+        stderr.trim()
+    );
     assert!(only_files(out_dir.path(), &[]));
     rss
 }

@@ -522,3 +522,29 @@ fn shuffled_triangles_counterexample() {
         "per light, per primitive (triangles, vertices)"
     );
 }
+
+#[test]
+#[ignore = "issue 6: two interpenetrating low boxes under a sun (0.0137, −1, 0.569): 2 of 2,998 far points misclassified (proptest seed 12)"]
+fn misclassified_counterexample() {
+    let boxes = [
+        BoxDesc {
+            x: -2.419648040147904,
+            bottom: 0.3,
+            z: 1.6265004458261356,
+            half: [0.5134787835222822, 0.15, 0.9838441258995229],
+            angle: 0.0,
+        },
+        BoxDesc {
+            x: -2.9867237478826474,
+            bottom: 0.3,
+            z: 1.1624515981035648,
+            half: [0.2988574085231421, 0.15, 0.6280434848036407],
+            angle: 0.5048297146155971,
+        },
+    ];
+    let sun = DVec3::new(0.013710750487137394, -1.0, 0.5688136972946793);
+    let scene = scene_of(&boxes);
+    let bake = analytic(&scene, &opts(&[sun]));
+    let r = truth(&scene, &bake, 0, 3000);
+    assert_eq!(r.misclassified_far, 0, "{r:?}");
+}
