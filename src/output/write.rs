@@ -613,7 +613,8 @@ fn write_primitive(
                 } else {
                     let mut values = interpolate(&d, vertices);
                     if name == "NORMAL" {
-                        normalize_chunks(&mut values, 3, 3);
+                        // VEC3 (the loader checks it); the stride keeps any other shape in bounds.
+                        normalize_chunks(&mut values, d.components, d.components.min(3));
                     } else if name == "TANGENT" && d.components == 4 {
                         normalize_chunks(&mut values, 4, 3);
                         for (chunk, r) in values.chunks_mut(4).zip(vertices) {

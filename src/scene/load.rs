@@ -621,6 +621,21 @@ fn check_attribute_counts(
                     ),
                 ));
             };
+            // The writer renormalizes interpolated normals and tangents.
+            let want = match name.as_str() {
+                "NORMAL" => Some((gltf_json::accessor::Type::Vec3, "VEC3")),
+                "TANGENT" if prefix.is_empty() => Some((gltf_json::accessor::Type::Vec4, "VEC4")),
+                "TANGENT" => Some((gltf_json::accessor::Type::Vec3, "VEC3")),
+                _ => None,
+            };
+            if let Some((ty, ty_name)) = want {
+                if acc.type_ != Checked::Valid(ty) {
+                    return Err(file.error(
+                        file.accessor_element(a),
+                        format!("is the {prefix}{name} of {element} but is not {ty_name}"),
+                    ));
+                }
+            }
             if acc.count.0 != count as u64 {
                 return Err(file.error(
                     file.accessor_element(a),

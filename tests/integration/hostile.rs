@@ -157,6 +157,11 @@ fn attributes_must_match_their_positions() {
         j["meshes"][1]["primitives"][0]["targets"] = json!([{"POSITION": 1}]);
     });
     assert_refused(&path, &["accessor 1", "morph target 0 POSITION"]);
+    // Found by the fuzzer: a NORMAL that is not VEC3 made the writer slice out of bounds.
+    let path = edited_fixture(dir.path(), "normal_vec2.glb", |j| {
+        j["accessors"][4]["type"] = json!("VEC2");
+    });
+    assert_refused(&path, &["accessor 4", "NORMAL", "not VEC3"]);
     let path = edited_fixture(dir.path(), "missing_attr.glb", |j| {
         j["meshes"][1]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(99);
     });

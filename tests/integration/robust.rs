@@ -460,6 +460,55 @@ fn faces_smaller_than_eps_merge_without_cracks_as_eps_grows() {
     }
 }
 
+/// A dense grass patch (Kenney grass_large: crossed blades) on a ground plane, at ε_rel
+/// 1e-4, 1e-3, 1e-2: completes without cracks (boundary kept), values in range, no refacet
+/// failure, mean error within the README's 0.002 at the default ε. `exact`: also no misclassified point far
+/// from boundaries, and an output that does not grow with ε.
+fn grass(exact: bool) {
+    let scene = with_ground(load(&shared_scene("kenney-nature/grass_large.glb")));
+    let sun = [DVec3::new(0.3, -1.0, 0.2)];
+    let mut last = usize::MAX;
+    for rel in [1e-4, 1e-3, 1e-2] {
+        let opts = options(EpsilonSpec::Relative(rel), &sun);
+        let what = format!("grass_large ε_rel {rel}");
+        let bake = if exact {
+            check_scene_with(&scene, &opts, &what, 20_000, Cracks::NoBoundary).0
+        } else {
+            let t = Instant::now();
+            let bake = analytic(&scene, &opts);
+            assert_values_in_range(&bake);
+            assert_cracks(&scene, &bake, &what, Cracks::NoBoundary);
+            assert_eq!(bake.analytic.unwrap().faces_refacet_failed, 0, "{what}");
+            let r = truth(&scene, &bake, 0, 20_000);
+            eprintln!(
+                "{what}: {:.3} s, {} triangles, {r:?}",
+                t.elapsed().as_secs_f64(),
+                output_size(&scene, &bake).0
+            );
+            if rel <= 1e-4 {
+                assert!(r.mean_abs_error < 0.002, "{what}: {r:?}");
+            }
+            bake
+        };
+        let (tris, _, _) = output_size(&scene, &bake);
+        if exact {
+            assert!(tris <= last, "{what}: {tris} triangles after {last}");
+        }
+        last = tris;
+    }
+}
+
+#[test]
+fn dense_grass_merges_without_cracks_as_eps_grows() {
+    grass(false);
+}
+
+#[test]
+#[ignore = "issue 6: grass_large + ground, sun (0.3, −1, 0.2): 3 of 19,870 far points misclassified at the default ε; 828 → 838 triangles from ε_rel 1e-4 to 1e-3"]
+fn dense_grass_is_exact_away_from_boundaries() {
+    grass(true);
+}
+
 /// The scene with every triangle given its own three vertices.
 pub(crate) fn soup(scene: &Scene) -> Scene {
     let mut s = scene.clone();
@@ -738,18 +787,15 @@ fn scaled_and_offset_scenes_have_the_same_topology() {
         "box_on_plane.glb",
         "coplanar_quads.glb",
         "collinear_leaves.glb",
+        "intersecting_boxes.glb",
     ]);
     assert!(changed.is_empty(), "{changed:#?}");
 }
 
 #[test]
-#[ignore = "issue 6: scaled by 1e-6 or 1e6, box_resting bakes 62 triangles (not 64), cube_of_cubes_4 1018-1020 (not 1016), intersecting_boxes 134 at 1e6 (not 132)"]
+#[ignore = "issue 6: scaled by 1e-6 or 1e6 (ε alike, sun in f64), box_resting bakes 62 triangles (not 64), cube_of_cubes_4 1020 / 1018 (not 1016)"]
 fn scaled_contact_and_coincident_scenes_have_the_same_topology() {
-    let changed = topology_changes(&[
-        "box_resting.glb",
-        "cube_of_cubes_4.glb",
-        "intersecting_boxes.glb",
-    ]);
+    let changed = topology_changes(&["box_resting.glb", "cube_of_cubes_4.glb"]);
     assert!(changed.is_empty(), "{changed:#?}");
 }
 
