@@ -5,7 +5,7 @@
 #   scripts/fuzz.sh [SECONDS]   (default 1500: 25 minutes, one job)
 #
 # Needs `cargo install cargo-fuzz` and a nightly toolchain (`rustup toolchain install
-# nightly`). The corpus starts from fuzz/seeds (the small committed fixtures) and the small
+# nightly`). The corpus starts from the small fixtures (under 10 KB) and a few small
 # third-party scenes in ../shared/scenes, and is kept in fuzz/corpus/ between runs;
 # crashes land in fuzz/artifacts/load_bake/. Reproduce one with
 #   cargo +nightly fuzz run load_bake fuzz/artifacts/load_bake/crash-…
@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 budget="${1:-1500}"
 corpus=fuzz/corpus/load_bake
 mkdir -p "$corpus"
-cp -n fuzz/seeds/* "$corpus"/
+find fixtures -name '*.glb' -size -10k -exec cp -n {} "$corpus"/ \;
 for f in Box-legacy/Box.gltf BoxTextured/BoxTextured.glb blenderio-04_lights/04_lights.glb \
          kenney-nature/cactus_short.glb CornellBox-Original/CornellBox-Original.glb; do
   [ -f "../shared/scenes/$f" ] && cp -n "../shared/scenes/$f" "$corpus"/ || true
