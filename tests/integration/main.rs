@@ -6,6 +6,8 @@ mod cli;
 mod determinism;
 mod hostile;
 mod preview;
+mod properties;
+mod robust;
 mod roundtrip;
 mod sampled;
 mod sweep;
