@@ -86,6 +86,9 @@ pub struct VisibilityStats {
     pub swaths: u64,
     pub swaths_blocked: u64,
     pub swaths_unlanded: u64,
+    /// Silhouette edges whose whole swath is hidden from the light by faces on the light's
+    /// side of the edge: decided before the far side is queried, so no ESL is counted.
+    pub swaths_hidden: u64,
     pub swath_candidate_faces: u64,
     pub coplanar_faces: u64,
     /// Faces touching a swath plane along an edge or at a vertex only (grazing).
@@ -107,6 +110,7 @@ impl AddAssign for VisibilityStats {
         self.swaths += o.swaths;
         self.swaths_blocked += o.swaths_blocked;
         self.swaths_unlanded += o.swaths_unlanded;
+        self.swaths_hidden += o.swaths_hidden;
         self.swath_candidate_faces += o.swath_candidate_faces;
         self.coplanar_faces += o.coplanar_faces;
         self.touching_faces += o.touching_faces;
@@ -261,17 +265,21 @@ impl<'a> SceneFaces<'a> {
                 (side_a.0.normalize_or_zero(), side_a.1),
                 (side_b.0.normalize_or_zero(), side_b.1),
             ],
+            side: None,
             eps,
         }
     }
 }
 
 /// A plane slab of half-width ε cut by two half-spaces (unit normals, points on them).
+#[derive(Debug, Clone, Copy)]
 pub struct SwathRegion {
     /// A box around the region, for the BVH query.
     pub bounds: Aabb,
     plane: (DVec3, DVec3),
     half_spaces: [(DVec3, DVec3); 2],
+    /// An optional third half-space (see [`SwathRegion::side`]).
+    side: Option<(DVec3, DVec3)>,
     eps: f64,
 }
 
@@ -284,9 +292,21 @@ impl SwathRegion {
         if (n.dot(c - o)).abs() > radius(n) + self.eps {
             return false;
         }
-        self.half_spaces
-            .iter()
-            .all(|(m, p)| m.dot(c - *p) + radius(*m) >= -self.eps)
+        let inside = |(m, p): &(DVec3, DVec3)| m.dot(c - *p) + radius(*m) >= -self.eps;
+        inside(&self.half_spaces[0])
+            && inside(&self.half_spaces[1])
+            && self.side.as_ref().is_none_or(inside)
+    }
+
+    /// The part of the region on the side `m · (x − p) ≥ 0` (within ε) of a plane (`m`
+    /// unit). A box that passes the region passes `side(m, p)` or `side(−m, p)` (the two
+    /// tests are exact negations), so the queries of the two parts together find exactly the
+    /// faces the whole region's query finds.
+    pub fn side(&self, m: DVec3, p: DVec3) -> SwathRegion {
+        SwathRegion {
+            side: Some((m, p)),
+            ..*self
+        }
     }
 }
 

@@ -135,20 +135,42 @@ pub fn trace_swath(
     let Some(frame) = SwathFrame::new(a, b, family) else {
         return;
     };
-    // 1. Faces crossing the swath plane within the pencil of lines through the edge.
-    let mut segments: Vec<PlaneSegment> = Vec::new();
+    // 1. Faces crossing the swath plane within the pencil of lines through the edge: first
+    // those on the light's side of the edge, which may hide the whole edge from the light
+    // (then nothing lands and the far side need not be looked at), then the far side. The
+    // two parts together are exactly the whole region's faces.
     let region = faces.swath_region(a, b, family, &frame.normal, &frame.origin, eps);
-    faces.bvh.query_where(
-        |bounds| region.overlaps(bounds),
-        |f| {
-            if own.contains(&f) {
-                return;
-            }
-            if let Some(seg) = plane_segment(&frame, faces, f, eps, stats) {
-                segments.push(seg);
-            }
-        },
-    );
+    let travel = frame.w * frame.w.dot(family.dir_at((a + b) * 0.5)).signum();
+    let parts = [region.side(-travel, a), region.side(travel, a)];
+    let mut seen: Vec<u32> = Vec::new();
+    let mut segments: Vec<PlaneSegment> = Vec::new();
+    for (p, part) in parts.iter().enumerate() {
+        let mut found: Vec<u32> = Vec::new();
+        faces.bvh.query_where(
+            |bounds| part.overlaps(bounds),
+            |f| {
+                if !own.contains(&f) && seen.binary_search(&f).is_err() {
+                    found.push(f);
+                }
+            },
+        );
+        found.sort_unstable();
+        segments.extend(
+            found
+                .iter()
+                .filter_map(|&f| plane_segment(&frame, faces, f, eps, stats)),
+        );
+        if p + 1 == parts.len() {
+            break;
+        }
+        seen.extend(found);
+        seen.sort_unstable();
+        if hidden_from_light(&frame, &segments, faces, eps) {
+            stats.swaths_hidden += 1;
+            stats.swath_candidate_faces += segments.len() as u64;
+            return;
+        }
+    }
     segments.sort_by_key(|s| s.face);
     stats.swath_candidate_faces += segments.len() as u64;
 
@@ -305,6 +327,97 @@ pub fn trace_swath(
             stats.swaths_unlanded += 1;
         }
     }
+}
+
+/// Is every line of the swath (every s in [0, 1]) stopped by an occluder segment before it
+/// reaches the edge? Then every midline the pieces would cast is blocked (step 3 blocks a
+/// midline when any occluder segment holding its s lies more than ε before the edge), and
+/// the swath casts nothing. Decided per segment in closed form, with a margin: the set of
+/// s where it is more than 2ε before the edge (and, for a point light, not behind the
+/// light) is an interval, since τ is affine (parallel lines) or a ratio of affine functions
+/// of s (lines through the light) over the segment's range; the intervals must cover
+/// [0, 1]. Segments nearly parallel to the lines are not used.
+fn hidden_from_light(
+    frame: &SwathFrame,
+    segments: &[PlaneSegment],
+    faces: &SceneFaces,
+    eps: f64,
+) -> bool {
+    // |sin| between a segment and the lines below this: its τ is too ill-conditioned to use.
+    const MIN_SIN: f64 = 1e-3;
+    let edge = frame.b2 - frame.a2;
+    // Point light: world distance along a line per unit τ is |e(s)| ≥ the light's distance
+    // to the edge's line.
+    let scale_min = match frame.parallel_dir {
+        Some(d) => d.length(),
+        None => cross(edge, frame.a2).abs() / edge.length(),
+    };
+    if !(scale_min > 0.0) {
+        return false;
+    }
+    let tau_max = -2.0 * eps / scale_min;
+    // Behind a point light (τ ≤ −1) a segment blocks nothing.
+    let tau_min = -1.0 + 1e-9;
+    let mut covered: Vec<(f64, f64)> = Vec::new();
+    for seg in segments {
+        if !faces.is_occluder[seg.face as usize] {
+            continue;
+        }
+        let (mut lo, mut hi) = (seg.s_range[0].max(0.0), seg.s_range[1].min(1.0));
+        if !(lo <= hi) {
+            continue;
+        }
+        let sv = seg.q[1] - seg.q[0];
+        // τ(s) = N(s) / D(s), N and D affine in s.
+        let n_at = |s: f64| cross(seg.q[0] - (frame.a2 + edge * s), sv);
+        let d_at = |s: f64| cross(frame.line(s).1, sv);
+        let (d_lo, d_hi) = (d_at(lo), d_at(hi));
+        let well_posed =
+            |s: f64, d: f64| d.abs() > MIN_SIN * frame.line(s).1.length() * sv.length();
+        if !(well_posed(lo, d_lo) && well_posed(hi, d_hi)) || d_lo.signum() != d_hi.signum() {
+            continue;
+        }
+        // τ(s) < c ⟺ sign(D) · (N(s) − c D(s)) < 0: keep the s in [lo, hi] where the affine
+        // g(s) = sign(D) · (N(s) − c D(s)) has sign `want`.
+        let sd = d_lo.signum();
+        let mut keep = |c: f64, want: f64| {
+            let g = |s: f64| sd * (n_at(s) - c * d_at(s)) * want;
+            let (g0, g1) = (g(lo), g(hi));
+            match (g0 < 0.0, g1 < 0.0) {
+                (true, true) => true,
+                (false, false) => false,
+                (true, false) => {
+                    hi = lo + (hi - lo) * g0 / (g0 - g1);
+                    true
+                }
+                (false, true) => {
+                    lo = lo + (hi - lo) * g0 / (g0 - g1);
+                    true
+                }
+            }
+        };
+        if !keep(tau_max, 1.0) {
+            continue;
+        }
+        if frame.parallel_dir.is_none() && !keep(tau_min, -1.0) {
+            continue;
+        }
+        if lo <= hi {
+            covered.push((lo, hi));
+        }
+    }
+    covered.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut reach = 0.0;
+    for (lo, hi) in covered {
+        if lo > reach {
+            return false;
+        }
+        reach = f64::max(reach, hi);
+        if reach >= 1.0 {
+            return true;
+        }
+    }
+    false
 }
 
 impl PlaneSegment {
