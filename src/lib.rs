@@ -6,6 +6,8 @@
 
 // `!(x < y)` is how this code says "not less, or NaN": the NaN-safe comparison we mean.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// The MSRV rose to 1.88 with i_overlay, which arms this lint; `% n != 0` reads fine.
+#![allow(clippy::manual_is_multiple_of)]
 
 pub mod accel;
 pub mod baked;

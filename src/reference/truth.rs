@@ -104,7 +104,34 @@ pub fn compare(
                 normal,
                 oriented: false,
             };
-            sampler.irradiance(&point, the_light, SplitMix64::seed_from(&[seed, k as u64]))
+            let seed = SplitMix64::seed_from(&[seed, k as u64]);
+            if !the_light.kind.is_area() {
+                return sampler.irradiance(&point, the_light, seed);
+            }
+            // An area light can straddle the receiver's plane, and which side of a closed
+            // surface is outside is not known here (the output winding may be inward): take
+            // the side that sees more of the light (the inside of a closed body sees none).
+            let sides = [normal, -normal].map(|n| {
+                let p = ReceiverPoint {
+                    normal: n,
+                    oriented: true,
+                    ..point
+                };
+                sampler.irradiance(&p, the_light, seed).0
+            });
+            let lit: Vec<_> = sides.iter().filter(|i| i.unoccluded > 0.0).collect();
+            match lit.as_slice() {
+                [] => (super::Irradiance::NONE, false),
+                [one] => (**one, false),
+                [a, b, ..] => (
+                    if b.visibility(false) > a.visibility(false) {
+                        **b
+                    } else {
+                        **a
+                    },
+                    false,
+                ),
+            }
         };
         let at = |q: DVec3| {
             let (irr, away) = irradiance_at(q);
@@ -117,6 +144,12 @@ pub fn compare(
         }
         let truth = irr.visibility(away);
         let err = (baked_value - truth).abs();
+        if the_light.kind.is_area()
+            && err > 0.25
+            && std::env::var_os("EPSBAKE_DEBUG_TRUTH").is_some()
+        {
+            eprintln!("area light error {err} at {pos} (+origin {}): baked {baked_value} truth {truth} normal {normal}", scene.origin);
+        }
         errors.push(err);
         let misclassified = (baked_value >= 0.5) != (truth >= 0.5);
         wrong += misclassified as usize;

@@ -9,7 +9,7 @@
 //! where a hard shadow jumps — sees the same mark and splits at the bit-identical midpoint:
 //! the output stays crack-free, with no T-junctions. Each triangle is re-triangulated by its
 //! number of marked edges (1: two triangles, 2: three, 3: four). Levels repeat up to a depth,
-//! and edges shorter than twice ε are never split (ε is the modelling length).
+//! and edges shorter than 2ε or a thousandth of the scene diagonal are never split.
 //! Evaluations of a level run in parallel; their order, and so the output, is fixed.
 
 use std::collections::HashMap;
@@ -40,13 +40,17 @@ pub struct RefineOptions {
 impl RefineOptions {
     pub const DEFAULT_TOLERANCE: f64 = 0.01;
     pub const MAX_DEPTH: u32 = 10;
+    /// Shortest edge split, as a fraction of the scene diagonal (and at least 2ε): where
+    /// penumbrae close to nothing (contact lines) the value is steep at any scale, and
+    /// splitting below this adds triangles that the mean error no longer sees.
+    pub const MIN_EDGE_REL: f64 = 1e-3;
     /// `probe_size` as a fraction of the scene diagonal.
     pub const PROBE_REL: f64 = 0.01;
 
     pub fn new(tolerance: f64, eps: f64, scene_diagonal: f64) -> RefineOptions {
         RefineOptions {
             tolerance,
-            min_edge: 2.0 * eps,
+            min_edge: (2.0 * eps).max(Self::MIN_EDGE_REL * scene_diagonal),
             probe_size: Self::PROBE_REL * scene_diagonal,
             max_depth: Self::MAX_DEPTH,
             max_triangles: 4_000_000,
@@ -182,6 +186,7 @@ pub fn refine(
             Centroid { t: usize },
         }
         let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
+        let mut forced: Vec<usize> = Vec::new();
         let mut pending: std::collections::HashSet<EdgeKey> = Default::default();
         for &t in &active {
             let tri = mesh.triangles[t];
@@ -192,15 +197,25 @@ pub fn refine(
             if longest < opts.min_edge {
                 continue;
             }
-            let uniform = (0..soft_lights.len()).all(|s| {
-                let v = tri.map(|c| mesh.values[c as usize][soft_lights[s]]);
-                let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
-                hi - lo <= tol / 8.0
-            });
-            if uniform && longest < opts.probe_size {
-                continue;
-            }
             let face = mesh.faces[t];
+            if longest >= opts.probe_size {
+                // Large: probes could miss a whole shadow inside it. Split while anything
+                // can come between it and an emitter; leave it when nothing can.
+                if soft_lights.iter().any(|&l| shader.shaft_occupied(&p, l)) {
+                    forced.push(t);
+                } else {
+                    continue;
+                }
+            } else {
+                let uniform = (0..soft_lights.len()).all(|s| {
+                    let v = tri.map(|c| mesh.values[c as usize][soft_lights[s]]);
+                    let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
+                    hi - lo <= tol / 8.0
+                });
+                if uniform {
+                    continue;
+                }
+            }
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
@@ -225,7 +240,6 @@ pub fn refine(
         stats.evaluations += results.len() as u64;
         // 3. Marks.
         let len_ok = |a: u32, b: u32| (pos[a as usize] - pos[b as usize]).length() >= opts.min_edge;
-        let mut forced: Vec<usize> = Vec::new();
         for ((probe, _, _), vals) in probes.into_iter().zip(results) {
             match probe {
                 Probe::Edge { key, a, b } => {

@@ -80,9 +80,112 @@ impl<'a> SoftShader<'a> {
         }
     }
 
+    /// Whether anything can shadow part of the triangle `tri` from soft light `l`: an
+    /// occluder triangle meets the convex hull of `tri` and the emitter (for a soft sun, of
+    /// `tri` swept along its cone of directions across the scene), not counting triangles in
+    /// the plane of `tri` or of the emitter (they cannot come between). Conservative: the
+    /// emitter stands for its bounding rectangle, and a triangle is "in" unless one hull plane
+    /// has all its corners outside.
+    pub fn shaft_occupied(&self, tri: &[DVec3; 3], l: usize) -> bool {
+        let Some(e) = self.emitters.get(l).and_then(Option::as_ref) else {
+            return false;
+        };
+        let (mut lo, mut hi) = (e.polygon[0], e.polygon[0]);
+        for q in &e.polygon {
+            lo = lo.min(*q);
+            hi = hi.max(*q);
+        }
+        let rect = [
+            DVec2::new(lo.x, lo.y),
+            DVec2::new(hi.x, lo.y),
+            DVec2::new(hi.x, hi.y),
+            DVec2::new(lo.x, hi.y),
+        ];
+        let mut pts: Vec<DVec3> = tri.to_vec();
+        let bounds = self.bvh.bounds();
+        if e.distant {
+            let far = 2.0 * (bounds.diagonal() + (tri[0] - bounds.center()).length());
+            for corner in tri {
+                for q in rect {
+                    let w = -e.direction + e.ex * q.x + e.ey * q.y;
+                    pts.push(*corner + w * far);
+                }
+            }
+        } else {
+            pts.extend(rect.iter().map(|q| e.origin + e.ex * q.x + e.ey * q.y));
+        }
+        let scale = pts
+            .iter()
+            .map(|p| p.abs().max_element())
+            .fold(bounds.diagonal(), f64::max);
+        let slack = 1e-9 * scale;
+        // Hull planes by brute force (few points): n·x ≤ d inside.
+        let mut planes: Vec<(DVec3, f64)> = Vec::new();
+        let k = pts.len();
+        for i in 0..k {
+            for j in i + 1..k {
+                for m in j + 1..k {
+                    let Some(n) = (pts[j] - pts[i]).cross(pts[m] - pts[i]).try_normalize() else {
+                        continue;
+                    };
+                    let d = n.dot(pts[i]);
+                    let (mut above, mut below) = (false, false);
+                    for p in &pts {
+                        let s = n.dot(*p) - d;
+                        above |= s > slack;
+                        below |= s < -slack;
+                    }
+                    match (above, below) {
+                        (false, _) => planes.push((n, d + slack)),
+                        (true, false) => planes.push((-n, -d + slack)),
+                        _ => {}
+                    }
+                }
+            }
+        }
+        if planes.is_empty() {
+            return true;
+        }
+        let in_plane = |t: &[DVec3; 3], n: DVec3, d: f64| {
+            n != DVec3::ZERO && t.iter().all(|p| (n.dot(*p) - d).abs() <= slack * 4.0)
+        };
+        let rn = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero();
+        let rd = rn.dot(tri[0]);
+        let en = e.direction;
+        let ed = en.dot(e.origin);
+        let box_in = |b: &Aabb| {
+            planes.iter().all(|(n, d)| {
+                let x = DVec3::new(
+                    if n.x > 0.0 { b.min.x } else { b.max.x },
+                    if n.y > 0.0 { b.min.y } else { b.max.y },
+                    if n.z > 0.0 { b.min.z } else { b.max.z },
+                );
+                n.dot(x) <= *d
+            })
+        };
+        let mut found = false;
+        self.bvh.query_where(box_in, |id| {
+            if found {
+                return;
+            }
+            let t = &self.triangles[id as usize];
+            if planes.iter().any(|(n, d)| t.iter().all(|p| n.dot(*p) > *d)) {
+                return;
+            }
+            if in_plane(t, rn, rd) || (!e.distant && in_plane(t, en, ed)) {
+                return;
+            }
+            found = true;
+        });
+        found
+    }
+
     /// [`Self::irradiance`] with statistics.
+    ///
+    /// A two-sided (not oriented) point takes the side that sees more of the light, by
+    /// visible fraction: an emitter can straddle the receiver's plane, and the inside of a
+    /// box left open below sees none of it.
     pub fn evaluate(&self, point: &ReceiverPoint, e: &Emitter) -> (Irradiance, bool, PointStats) {
-        let mut stats = PointStats::default();
         let p = point.position;
         let toward = if e.distant {
             -e.direction
@@ -90,12 +193,31 @@ impl<'a> SoftShader<'a> {
             (e.origin - p).normalize_or_zero()
         };
         let facing = point.normal.dot(toward);
-        let side = if point.oriented || facing >= 0.0 {
+        if point.oriented {
+            let (irr, stats) = self.evaluate_side(p, point.normal, e);
+            return (irr, facing <= 0.0, stats);
+        }
+        let front = if facing >= 0.0 {
             point.normal
         } else {
             -point.normal
         };
-        let facing_away = point.oriented && facing <= 0.0;
+        let (a, sa) = self.evaluate_side(p, front, e);
+        let (b, sb) = self.evaluate_side(p, -front, e);
+        let stats = PointStats {
+            projected: sa.projected + sb.projected,
+        };
+        let pick = match (a.unoccluded > 0.0, b.unoccluded > 0.0) {
+            (true, true) if b.visibility(false) > a.visibility(false) => b,
+            (false, true) => b,
+            _ => a,
+        };
+        (pick, false, stats)
+    }
+
+    /// The irradiance at `p` on the side of unit normal `side`.
+    fn evaluate_side(&self, p: DVec3, side: DVec3, e: &Emitter) -> (Irradiance, PointStats) {
+        let mut stats = PointStats::default();
         let c = p + side * self.ray_offset;
 
         // The projection plane: origin `o`, depth axis `m` (from c toward the plane), depth h.
@@ -105,7 +227,7 @@ impl<'a> SoftShader<'a> {
         } else {
             let h = (c - e.origin).dot(e.direction);
             if !(h > self.ray_offset) {
-                return (Irradiance::NONE, facing_away, stats); // behind the emitter
+                return (Irradiance::NONE, stats); // behind the emitter
             }
             (e.origin, h)
         };
@@ -122,7 +244,7 @@ impl<'a> SoftShader<'a> {
             0.0
         };
         if !(unoccluded > 0.0) {
-            return (Irradiance::NONE, facing_away, stats);
+            return (Irradiance::NONE, stats);
         }
 
         // 2. Occluders in the frustum through the emitter's bounding rectangle.
@@ -199,7 +321,7 @@ impl<'a> SoftShader<'a> {
                 unoccluded,
                 rays: 0,
             };
-            return (irr, facing_away, stats);
+            return (irr, stats);
         }
 
         // 3–4. Emitter minus the union of the projections, integrated.
@@ -218,7 +340,7 @@ impl<'a> SoftShader<'a> {
             unoccluded,
             rays: 0,
         };
-        (irr, facing_away, stats)
+        (irr, stats)
     }
 }
 

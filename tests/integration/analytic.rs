@@ -140,7 +140,7 @@ fn real_assets_on_a_ground_plane_validate() {
 
 /// Total length of welded boundary edges and the non-manifold edge count, over all
 /// instances.
-fn open_edges(path: &std::path::Path) -> (f64, usize, usize) {
+pub(crate) fn open_edges(path: &std::path::Path) -> (f64, usize, usize) {
     let scene = epsbake::scene::load(path).unwrap();
     let eps = epsbake::geom::Tolerance::resolve(Default::default(), scene.bounds.diagonal()).eps;
     let p = epsbake::mesh::prepare(&scene, eps * 0.01);

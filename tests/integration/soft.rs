@@ -1,0 +1,188 @@
+//! Analytic soft shadows (area lights, emissive meshes, soft suns) against the sampled
+//! ground truth, and the invariants of the hard core: validator-clean, crack-free,
+//! deterministic, values in [0, 1].
+
+use epsbake::accel::Bvh;
+use epsbake::scene::emitters::parse_area_light;
+use epsbake::{BakeOptions, Method, NoProgress};
+
+use crate::analytic::open_edges;
+use crate::util::*;
+
+/// Mean error of light 0 over all receivers: `points` random points, `rays` per point.
+fn mean_error(
+    path: &std::path::Path,
+    opts: &BakeOptions,
+    points: usize,
+    rays: u32,
+) -> (f64, usize) {
+    let mut scene = epsbake::scene::load(path).expect("load");
+    if opts.ground_plane > 0.0 {
+        scene = epsbake::scene::with_ground_plane(scene, opts.ground_plane).expect("ground");
+    }
+    let bake = epsbake::bake(&scene, opts, &NoProgress).expect("bake");
+    let bvh = Bvh::build(&bake.plan.occluder_triangles(&scene));
+    let r = epsbake::reference::truth::compare(
+        &scene,
+        &bake.primitives,
+        &bake.lights,
+        0,
+        &bvh,
+        &bake.tolerance,
+        rays,
+        points,
+        0.0,
+        11,
+    );
+    let tris = bake
+        .primitives
+        .iter()
+        .map(|b| {
+            b.refaceted_triangles()
+                .unwrap_or(scene.instances[b.instance].triangles.len())
+        })
+        .sum();
+    for b in &bake.primitives {
+        assert!(b.visibility.iter().all(|v| (0.0..=1.0).contains(v)));
+        assert!(b.factor.iter().all(|v| (0.0..=1.0).contains(v)));
+    }
+    (r.mean_abs_error, tris)
+}
+
+fn analytic(tolerance: f64) -> BakeOptions {
+    BakeOptions {
+        method: Method::Analytic,
+        tolerance,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn rect_light_error_is_within_the_tolerance_and_falls_with_it() {
+    let path = fixture("rect_light_over_plane.glb");
+    let (coarse, coarse_tris) = mean_error(&path, &analytic(0.1), 3000, 1024);
+    let (fine, fine_tris) = mean_error(&path, &analytic(0.01), 3000, 1024);
+    eprintln!("rect: T=0.1 {coarse} ({coarse_tris} tris), T=0.01 {fine} ({fine_tris} tris)");
+    assert!(fine <= 0.01, "mean error {fine} above the tolerance");
+    assert!(fine < coarse, "error did not fall: {coarse} → {fine}");
+    assert!(fine_tris > coarse_tris);
+}
+
+#[test]
+fn cornell_box_emissive_ceiling_within_the_tolerance() {
+    let path = shared_scene("CornellBox-Original/CornellBox-Original.glb");
+    let scene = epsbake::scene::load(&path).unwrap();
+    let opts = BakeOptions {
+        emissive_lights: true,
+        scene_lights: false,
+        ..analytic(0.02)
+    };
+    let lights = epsbake::resolve_lights(&scene, &opts).unwrap();
+    // The ceiling light is one quad of two coplanar triangles: one polygon light.
+    assert_eq!(lights.len(), 1, "{lights:?}");
+    assert_eq!(lights[0].polygon.len(), 4);
+    assert!(lights[0].direction.y < -0.99, "emits downward");
+    let (err, _) = mean_error(&path, &opts, 2000, 256);
+    assert!(err <= 0.02, "Cornell box mean error {err}");
+}
+
+#[test]
+fn soft_sun_and_cli_area_light_match_the_truth() {
+    let path = fixture("box_on_plane.glb");
+    let sun = BakeOptions {
+        suns: vec![epsbake::geom::DVec3::new(0.3, -1.0, 0.2)],
+        sun_angle_deg: 5.0,
+        scene_lights: false,
+        ..analytic(0.02)
+    };
+    let (err, _) = mean_error(&path, &sun, 2000, 256);
+    assert!(err <= 0.02, "soft sun mean error {err}");
+    let rect = BakeOptions {
+        area_lights: vec![parse_area_light(
+            "pos=0.5,4,0,normal=0,-1,0,width=1.5,height=1,intensity=5",
+        )
+        .unwrap()],
+        scene_lights: false,
+        ..analytic(0.02)
+    };
+    let (err, _) = mean_error(&path, &rect, 2000, 256);
+    assert!(err <= 0.02, "--area-light mean error {err}");
+}
+
+#[test]
+fn refined_output_is_valid_crack_free_and_deterministic() {
+    let dir = tempdir();
+    let input = fixture("rect_light_over_plane.glb");
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}.glb"));
+        epsbake_ok(&[
+            "bake",
+            s(&input),
+            "-o",
+            s(&out),
+            "--method",
+            "analytic",
+            "--tolerance",
+            "0.02",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+        outs.push(out);
+    }
+    let (a, b) = (
+        std::fs::read(&outs[0]).unwrap(),
+        std::fs::read(&outs[1]).unwrap(),
+    );
+    assert!(a == b, "--threads 1 and 2 differ");
+    assert_valid(&[&outs[0]]);
+    // No crack or T-junction: the welded boundary and the non-manifold edges are those of
+    // the input, while the ground was refined.
+    let (bi, ni, ti) = open_edges(&input);
+    let (bo, no, to) = open_edges(&outs[0]);
+    assert!(to > 4 * ti, "penumbra refined: {ti} → {to}");
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni);
+    let mask = attribute(&outs[0], "Ground", "_SHADOWMASK");
+    let values: Vec<f64> = mask.values.chunks(4).map(|m| m[0]).collect();
+    assert!(values.iter().all(|v| (0.0..=1.0).contains(v)));
+    // Umbra, penumbra and full light are all there.
+    assert!(values.contains(&0.0));
+    assert!(values.contains(&1.0));
+    assert!(values.iter().any(|&v| v > 0.1 && v < 0.9));
+}
+
+#[test]
+fn soft_light_options_report_bad_values() {
+    let dir = tempdir();
+    let out = dir.path().join("o.glb");
+    let input = fixture("box_on_plane.glb");
+    for (args, want) in [
+        (
+            vec!["--sun", "0,-1,0", "--sun-angle", "120"],
+            "--sun-angle 120",
+        ),
+        (
+            vec!["--area-light", "pos=0,1,0,normal=0,-1,0"],
+            "width= is missing",
+        ),
+        (
+            vec!["--area-light", "pos=0,1,0,normal=0,0,0,width=1,height=1"],
+            "non-zero",
+        ),
+        (vec!["--tolerance", "0"], "--tolerance 0"),
+    ] {
+        let mut a = vec!["bake", s(&input), "-o", s(&out), "--method", "analytic"];
+        a.extend(args.iter().copied());
+        let r = epsbake(&a);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.starts_with("epsbake: error: "), "{err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
+}
