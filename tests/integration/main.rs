@@ -10,5 +10,6 @@ mod properties;
 mod robust;
 mod roundtrip;
 mod sampled;
+mod soft;
 mod sweep;
 mod util;
