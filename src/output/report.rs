@@ -113,8 +113,8 @@ impl fmt::Display for Report {
             let v = &a.visibility;
             writeln!(
                 f,
-                "  analytic     {} silhouette edges, {} ESLs ({} degenerate), {} swaths, {} segments, {} faces split ({} failed)",
-                v.silhouette_edges, v.esls, v.degenerate_esls, v.swaths, v.discontinuity_segments, a.faces_split, a.faces_refacet_failed
+                "  analytic     {} silhouette edges, {} ESLs ({} degenerate; {} multi-face, {} blocker-fan stops), {} swaths, {} segments, {} faces split ({} failed)",
+                v.silhouette_edges, v.esls, v.degenerate_esls, v.multi_face_blocks, v.blocker_fans, v.swaths, v.discontinuity_segments, a.faces_split, a.faces_refacet_failed
             )?;
         }
         let t = &self.timings;

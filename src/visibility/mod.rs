@@ -77,11 +77,30 @@ pub struct VisibilityStats {
     pub edges_tested: u64,
     pub silhouette_edges: u64,
     pub edges_along_lines: u64,
-    /// Generic ESLs cutting swaths (counted per swath, so a V line shared by two silhouette
-    /// edges counts twice).
+    /// Valid generic ESLs cutting swaths: the fat-ray cast met their native generators and
+    /// nothing else before a blocker (counted per swath, so a V line shared by two
+    /// silhouette edges counts twice).
     pub esls: u64,
-    /// ESLs with more generators than their natives: several events merged within ε.
+    /// Valid ESLs whose cast met more generators than their natives: several events within
+    /// ε on one line.
     pub degenerate_esls: u64,
+    /// Candidate ESLs (an edge and a vertex or edge met by the swath plane).
+    pub esl_candidates: u64,
+    /// Candidates eliminated as redundant: their natives were met by a kept ESL within ε
+    /// (the combinatorial and the topological criterion).
+    pub esls_redundant: u64,
+    /// Candidates whose cast was blocked before meeting all their natives.
+    pub esls_invalid: u64,
+    /// Places along swaths where only invalid ESLs fell: the swath is not cut there.
+    pub esl_cuts_dropped: u64,
+    /// Fat rays cast to validate ESLs.
+    pub fat_rays_cast: u64,
+    /// Multi-face structures built by fat rays (faces smaller than ε, slivers).
+    pub multi_faces: u64,
+    /// Fat rays stopped by a multi-face.
+    pub multi_face_blocks: u64,
+    /// Fat rays stopped by a blocker fan (unconnected faces in contact).
+    pub blocker_fans: u64,
     /// Events from intersection lines of interpenetrating faces.
     pub intersection_events: u64,
     pub midlines_cast: u64,
@@ -104,6 +123,14 @@ impl AddAssign for VisibilityStats {
         self.edges_along_lines += o.edges_along_lines;
         self.esls += o.esls;
         self.degenerate_esls += o.degenerate_esls;
+        self.esl_candidates += o.esl_candidates;
+        self.esls_redundant += o.esls_redundant;
+        self.esls_invalid += o.esls_invalid;
+        self.esl_cuts_dropped += o.esl_cuts_dropped;
+        self.fat_rays_cast += o.fat_rays_cast;
+        self.multi_faces += o.multi_faces;
+        self.multi_face_blocks += o.multi_face_blocks;
+        self.blocker_fans += o.blocker_fans;
         self.intersection_events += o.intersection_events;
         self.midlines_cast += o.midlines_cast;
         self.swaths += o.swaths;
@@ -347,6 +374,7 @@ pub fn hard_boundaries(
                             swath::trace_swath(
                                 a,
                                 b,
+                                (i as u32, e as u32),
                                 &own,
                                 &family,
                                 faces,

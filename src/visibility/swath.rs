@@ -13,6 +13,7 @@
 use glam::{DVec2, DVec3};
 
 use super::family::LineFamily;
+use super::fatray::{self, Element, FatRay};
 use super::{FaceRef, SceneFaces, TracePoint, VisibilityStats};
 
 /// A segment of a face inside the swath plane.
@@ -119,12 +120,36 @@ pub struct SwathPiece {
     pub b: TracePoint,
 }
 
-/// Processes the swath of silhouette edge `a`–`b` (world, origin-relative), whose own faces
-/// are `own` (global face ids, excluded). Pushes the validated pieces.
+/// A candidate ESL of a swath: the line at parameter `s` along the edge, with its native
+/// generator besides the edge (`None`: an intersection event, always kept).
+struct Event {
+    s: f64,
+    native: Option<Element>,
+    /// The event ends a segment of a receiver face: it cuts the swath whatever its cast
+    /// says, so that boundaries end exactly at the receiver's edges (receiver edges are
+    /// generators of the boundary on that face).
+    receiver_border: bool,
+}
+
+/// The element a segment endpoint lies on (a welded vertex, or an edge crossing the plane).
+fn element_of(p: &TracePoint) -> Option<Element> {
+    match *p {
+        TracePoint::Vertex {
+            instance, vertex, ..
+        } => Some(Element::Vertex { instance, vertex }),
+        TracePoint::Edge { instance, edge, .. } => Some(Element::Edge { instance, edge }),
+        TracePoint::Interior(_) => None,
+    }
+}
+
+/// Processes the swath of silhouette edge `a`–`b` (world, origin-relative; `edge` = its
+/// instance and edge id, `a` at the edge's first vertex), whose own faces are `own` (global
+/// face ids, excluded). Pushes the validated pieces.
 #[allow(clippy::too_many_arguments)]
 pub fn trace_swath(
     a: DVec3,
     b: DVec3,
+    edge: (u32, u32),
     own: &[u32],
     family: &LineFamily,
     faces: &SceneFaces,
@@ -152,8 +177,33 @@ pub fn trace_swath(
     segments.sort_by_key(|s| s.face);
     stats.swath_candidate_faces += segments.len() as u64;
 
-    // 2. ESLs along the edge: lines through segment endpoints and crossings.
-    let mut events: Vec<f64> = vec![0.0, 1.0];
+    // 2. Candidate ESLs along the edge: the lines through its ends, through segment
+    // endpoints (native generators: the edge and the endpoint's vertex or edge) and through
+    // crossings (intersection lines).
+    let (instance, edge_id) = edge;
+    let ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
+    let edge_el = Element::Edge {
+        instance,
+        edge: edge_id,
+    };
+    let mut events: Vec<Event> = vec![
+        Event {
+            s: 0.0,
+            native: Some(Element::Vertex {
+                instance,
+                vertex: ends[0],
+            }),
+            receiver_border: false,
+        },
+        Event {
+            s: 1.0,
+            native: Some(Element::Vertex {
+                instance,
+                vertex: ends[1],
+            }),
+            receiver_border: false,
+        },
+    ];
     let edge_2d = PlaneSegment {
         face: u32::MAX,
         q: [frame.a2, frame.b2],
@@ -161,12 +211,25 @@ pub fn trace_swath(
         s_range: [0.0, 1.0],
     };
     for seg in &segments {
-        events.extend(seg.s_range.iter().copied().filter(|s| *s > 0.0 && *s < 1.0));
+        for e in 0..2 {
+            let s = seg.s_of_end(e, &frame);
+            if s > 0.0 && s < 1.0 {
+                events.push(Event {
+                    s,
+                    native: element_of(&seg.end[e]),
+                    receiver_border: faces.is_receiver[seg.face as usize],
+                });
+            }
+        }
         // A face piercing the edge itself (interpenetrating parts): on one side of the
         // crossing it is beyond the edge, on the other it hides it.
         if let Some(x) = proper_crossing(seg, &edge_2d) {
             if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
-                events.push(s);
+                events.push(Event {
+                    s,
+                    native: None,
+                    receiver_border: false,
+                });
                 stats.intersection_events += 1;
             }
         }
@@ -175,13 +238,17 @@ pub fn trace_swath(
         for j in i + 1..segments.len() {
             if let Some(x) = proper_crossing(&segments[i], &segments[j]) {
                 if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
-                    events.push(s);
+                    events.push(Event {
+                        s,
+                        native: None,
+                        receiver_border: false,
+                    });
                     stats.intersection_events += 1;
                 }
             }
         }
     }
-    events.sort_by(f64::total_cmp);
+    events.sort_by(|x, y| x.s.total_cmp(&y.s).then(x.native.cmp(&y.native)));
     // Lines closer than ε over the shaft are one line (the topological criterion): along the
     // edge, ε across the lines is this much s.
     let across = match frame.parallel_dir {
@@ -192,21 +259,69 @@ pub fn trace_swath(
         }
     };
     let s_tol = if across > 0.0 { eps / across } else { 1.0 };
-    let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, merged events)
-    for s in events {
-        match lines.last_mut() {
-            Some((last, n)) if s - *last <= s_tol => *n += 1,
-            _ => lines.push((s, 1)),
+    let mut clusters: Vec<Vec<&Event>> = Vec::new();
+    for ev in &events {
+        match clusters.last_mut() {
+            Some(c) if ev.s - c[0].s <= s_tol => c.push(ev),
+            _ => clusters.push(vec![ev]),
+        }
+    }
+    // Each cluster's candidates are cast with the fat ray (the combinatorial criterion): a
+    // candidate whose natives a kept ESL of the cluster already met is redundant; the others
+    // are valid when the cast meets all their natives before a blocker. A cluster with no
+    // valid ESL does not cut the swath (nothing changes there) unless it holds an
+    // intersection event or the end of a receiver face's segment. The swath's ends always
+    // bound it.
+    let edge_point = |s: f64| a + (b - a) * s;
+    let n_clusters = clusters.len();
+    let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, events)
+    for (ci, cluster) in clusters.iter().enumerate() {
+        let mut kept: Vec<fatray::Cast> = Vec::new();
+        let mut unconditional = false;
+        for ev in cluster {
+            unconditional |= ev.receiver_border;
+            let Some(x) = ev.native else {
+                unconditional = true;
+                continue;
+            };
+            let natives = [edge_el, x];
+            stats.esl_candidates += 1;
+            if kept.iter().any(|c| natives.iter().all(|n| c.met(n, faces))) {
+                stats.esls_redundant += 1;
+                continue;
+            }
+            let Some(ray) = FatRay::from_light(family, edge_point(ev.s), faces.diagonal, eps)
+            else {
+                // No line (the edge point is at a point light): kept as it is.
+                stats.esls += 1;
+                unconditional = true;
+                continue;
+            };
+            let (c, k) = fatray::cast(faces, &ray);
+            stats.fat_rays_cast += 1;
+            stats.multi_faces += k.multi_faces as u64;
+            stats.multi_face_blocks += k.multi_face_blocks as u64;
+            stats.blocker_fans += k.blocker_fans as u64;
+            if natives.iter().all(|n| c.met(n, faces)) {
+                if degenerate(&c, &natives, faces) {
+                    stats.degenerate_esls += 1;
+                } else {
+                    stats.esls += 1;
+                }
+                kept.push(c);
+            } else {
+                stats.esls_invalid += 1;
+            }
+        }
+        if unconditional || !kept.is_empty() || ci == 0 || ci + 1 == n_clusters {
+            lines.push((cluster[0].s, cluster.len()));
+        } else {
+            stats.esl_cuts_dropped += 1;
         }
     }
     if let Some(last) = lines.last_mut() {
         last.0 = 1.0;
     }
-    // Each cluster is one ESL of this swath (its ends are the V lines through the edge's
-    // vertices); one that merged several events within ε is degenerate.
-    let degenerate = lines.iter().filter(|(_, n)| *n > 1).count() as u64;
-    stats.esls += lines.len() as u64 - degenerate;
-    stats.degenerate_esls += degenerate;
 
     // 3. Validate each piece by its midline.
     for pair in lines.windows(2) {
@@ -285,6 +400,33 @@ pub fn trace_swath(
             stats.swaths_unlanded += 1;
         }
     }
+}
+
+/// A valid ESL is degenerate when its cast met generators beyond its natives (and the
+/// natives' own vertices): several events within ε on one line.
+fn degenerate(c: &fatray::Cast, natives: &[Element], faces: &SceneFaces) -> bool {
+    let own = |e: &Element| {
+        natives.iter().any(|n| {
+            n == e
+                || match (*n, *e) {
+                    (
+                        Element::Edge { instance, edge },
+                        Element::Vertex {
+                            instance: vi,
+                            vertex,
+                        },
+                    ) => {
+                        instance == vi
+                            && faces.prepared.instances[instance as usize].topology.edges
+                                [edge as usize]
+                                .v
+                                .contains(&vertex)
+                    }
+                    _ => false,
+                }
+        })
+    };
+    c.stabbed.iter().any(|(e, _)| !own(e))
 }
 
 impl PlaneSegment {

@@ -15,10 +15,19 @@ fn check_light(
     points: usize,
     light: usize,
 ) -> epsbake::reference::truth::ErrorReport {
+    check_with(path, points, light, BakeOptions::default())
+}
+
+fn check_with(
+    path: &std::path::Path,
+    points: usize,
+    light: usize,
+    opts: BakeOptions,
+) -> epsbake::reference::truth::ErrorReport {
     let scene = epsbake::scene::load(path).expect("load");
     let opts = BakeOptions {
         method: Method::Analytic,
-        ..Default::default()
+        ..opts
     };
     let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
     let bvh = Bvh::build(&bake.plan.occluder_triangles(&scene));
@@ -68,6 +77,81 @@ fn fixtures_are_classified_correctly_away_from_boundaries() {
         );
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// With only the ground receiving, the occluders' events do not border a receiver face, so
+/// the ESL casts decide which of them cut a swath: those whose fat ray is blocked before
+/// meeting their native generators are dropped. The result must stay correct.
+#[test]
+fn ground_receivers_with_esl_validation_are_classified_correctly() {
+    let mut failures = Vec::new();
+    let mut dropped = 0;
+    for name in [
+        "box_on_plane.glb",
+        "box_resting.glb",
+        "intersecting_boxes.glb",
+        "coplanar_quads.glb",
+        "cube_of_cubes_4.glb",
+        "fine_sphere.glb",
+    ] {
+        let mut opts = BakeOptions::default();
+        opts.plan.receivers = Some(epsbake::plan::NameGlob::new("Ground"));
+        let scene = epsbake::scene::load(&fixture(name)).expect("load");
+        let bake = epsbake::bake(
+            &scene,
+            &BakeOptions {
+                method: Method::Analytic,
+                ..opts.clone()
+            },
+            &NoProgress,
+        )
+        .expect("bake");
+        dropped += bake.analytic.unwrap().visibility.esl_cuts_dropped;
+        let r = check_with(&fixture(name), 4000, 0, opts);
+        eprintln!("{name} (ground only): {r:?}");
+        if r.misclassified_far > 0 {
+            failures.push(format!(
+                "{name}: {} of {} far points wrong",
+                r.misclassified_far, r.far_points
+            ));
+        }
+        assert!(r.far_points > r.points / 4, "{name}: enough far points");
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert!(dropped > 0, "some invalid ESLs left their swaths uncut");
+}
+
+/// The report's blocker predicates are in use where the fixtures call for them: faces
+/// smaller than ε (the fine sphere) build multi-faces that stop fat rays; the aligned cube
+/// of cubes has degenerate ESLs.
+#[test]
+fn blocker_predicates_show_in_the_report() {
+    let stats = |name: &str| {
+        let scene = epsbake::scene::load(&fixture(name)).expect("load");
+        let opts = BakeOptions {
+            method: Method::Analytic,
+            ..Default::default()
+        };
+        let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+        bake.analytic.expect("analytic stats").visibility
+    };
+    let sphere = stats("fine_sphere.glb");
+    assert!(
+        sphere.multi_faces > 0 && sphere.multi_face_blocks > 0,
+        "{sphere:?}"
+    );
+    assert!(sphere.degenerate_esls > 0, "{sphere:?}");
+    let cubes = stats("cube_of_cubes_4.glb");
+    assert!(cubes.degenerate_esls > 0, "{cubes:?}");
+    let quads = stats("coplanar_quads.glb");
+    assert!(quads.blocker_fans > 0, "{quads:?}");
+    for v in [sphere, cubes, quads] {
+        assert_eq!(
+            v.esl_candidates,
+            v.esls + v.degenerate_esls + v.esls_redundant + v.esls_invalid,
+            "{v:?}"
+        );
+    }
 }
 
 /// Output triangle and vertex counts of an analytic bake.

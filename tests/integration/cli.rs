@@ -61,11 +61,22 @@ fn analytic_bake_reports_the_table_1_columns() {
     for key in [
         "silhouette_edges",
         "esls",
-        "degenerate_esls",
+        "esl_candidates",
+        "fat_rays_cast",
         "swaths",
         "discontinuity_segments",
     ] {
         assert!(v[key].as_u64().unwrap() > 0, "{key}: {v}");
+    }
+    // The box's ESLs are generic; the counters of degenerate lines and blocker predicates
+    // are there (and non-zero on the fixtures made for them, see the analytic tests).
+    for key in [
+        "degenerate_esls",
+        "multi_faces",
+        "multi_face_blocks",
+        "blocker_fans",
+    ] {
+        assert!(v[key].as_u64().is_some(), "{key}: {v}");
     }
     assert!(report["analytic"]["faces_split"].as_u64().unwrap() > 0);
     assert_eq!(report["analytic"]["faces_refacet_failed"], 0);
