@@ -920,6 +920,69 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// Calls `f` with `(key, triangle)` for every triangle whose box (grown by `inflate`)
+    /// `entry` accepts, in nondecreasing order of `key` = `entry` of that box, visiting
+    /// nodes best-first by `entry` of their boxes, until `f` breaks; returns whether it
+    /// broke. `entry` maps a box to where a query region first meets it (e.g. the entry
+    /// parameter of an ε-fat segment) or `None`; it must not decrease from a box to a box
+    /// inside it. Lets a fat ray visit faces in order of distance from its origin and stop
+    /// at its blocker. Ties are broken by slot, so the order is deterministic.
+    pub fn for_each_by_entry(
+        &self,
+        entry: impl Fn(&Aabb) -> Option<f64>,
+        mut f: impl FnMut(f64, u32) -> ControlFlow<()>,
+    ) -> bool {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        #[derive(PartialEq)]
+        struct Key(f64);
+        impl Eq for Key {}
+        impl PartialOrd for Key {
+            fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for Key {
+            fn cmp(&self, o: &Self) -> Ordering {
+                self.0.total_cmp(&o.0)
+            }
+        }
+        if self.nodes.is_empty() {
+            return false;
+        }
+        // (key, 0 = triangle slot / 1 = node, index): triangles first at equal keys.
+        let mut heap = BinaryHeap::new();
+        heap.push(Reverse((Key(f64::NEG_INFINITY), 1u8, 0u32)));
+        while let Some(Reverse((Key(k), kind, i))) = heap.pop() {
+            if kind == 0 {
+                if f(k, self.prim_ids[i as usize]).is_break() {
+                    return true;
+                }
+                continue;
+            }
+            let n = &self.nodes[i as usize];
+            for c in 0..4 {
+                let Some(t) = entry(&n.lane_box(c)) else {
+                    continue;
+                };
+                let t = t.max(k);
+                if n.leaf & (1 << c) != 0 {
+                    let first = MAX_LEAF * n.child[c] as usize;
+                    for slot in first..first + n.count[c] as usize {
+                        if let Some(tp) = entry(&self.prim_bounds[slot]) {
+                            heap.push(Reverse((Key(tp.max(t)), 0, slot as u32)));
+                        }
+                    }
+                } else {
+                    heap.push(Reverse((Key(t), 1, n.child[c])));
+                }
+            }
+        }
+        false
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1207,6 +1270,41 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn by_entry_visits_every_accepted_triangle_in_key_order() {
+        let mut rng = Rng(11);
+        let tris = random_tris(&mut rng, 400, 0.3);
+        let bvh = Bvh::build(&tris);
+        // Key: distance of the box's nearest point from a plane x = −2 (a sweep along x),
+        // accepting boxes whose y range contains 0.
+        let entry = |b: &Aabb| (b.min.y <= 0.0 && b.max.y >= 0.0).then_some(b.min.x + 2.0);
+        let mut seen = Vec::new();
+        bvh.for_each_by_entry(entry, |k, t| {
+            seen.push((k, t));
+            ControlFlow::Continue(())
+        });
+        assert!(seen.windows(2).all(|w| w[0].0 <= w[1].0));
+        let mut got: Vec<u32> = seen.iter().map(|x| x.1).collect();
+        got.sort_unstable();
+        let mut want: Vec<u32> = (0..tris.len() as u32)
+            .filter(|&i| !is_degenerate(&tris[i as usize]))
+            .filter(|&i| entry(&Aabb::from_points(tris[i as usize].iter())).is_some())
+            .collect();
+        want.sort_unstable();
+        assert_eq!(got, want);
+        // Breaking stops the walk.
+        let mut n = 0;
+        assert!(bvh.for_each_by_entry(entry, |_, _| {
+            n += 1;
+            if n == 3 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        }));
+        assert_eq!(n, 3);
     }
 
     #[test]

@@ -21,13 +21,14 @@
 //! an edge resting on the ground meets the edge and the ground together.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ops::ControlFlow;
 
 use glam::DVec3;
 
 use super::family::LineFamily;
 use super::predicates::{
     classify_stab, edge_line_distance, face_line_distance, is_edge_on, pierces, subtended_arc,
-    vertex_line_distance, Arc, CrossSection, Line, StabKind,
+    vertex_line_distance, Arc, CrossSection, Line, Stab, StabKind,
 };
 use super::silhouette::{classify_edge, classify_vertex, surface_continues, EdgeRole, VertexRole};
 use super::{FaceRef, SceneFaces};
@@ -140,49 +141,52 @@ impl FatRay {
         }
     }
 
-    /// Whether the segment, grown by ε, may meet box `b` (slab test on `b` grown by ε).
-    fn may_meet(&self, b: &Aabb) -> bool {
+    /// Where the segment, grown by ε, may first meet box `b` (slab test on `b` grown by ε):
+    /// the entry parameter, or `None`. A face within ε of the line inside `b` has its stab
+    /// parameter at or after this entry.
+    fn entry(&self, b: &Aabb) -> Option<f64> {
         if b.is_empty() {
-            return false;
+            return None;
         }
-        let b = b.inflated(self.eps);
+        let e = self.eps;
         let (o, d) = (self.line.origin, self.line.dir);
-        let (mut t0, mut t1) = (self.t_min - self.eps, self.t_max + self.eps);
+        let (mut t0, mut t1) = (self.t_min - e, self.t_max + e);
         for k in 0..3 {
-            let (lo, hi, ok, dk) = (b.min[k], b.max[k], o[k], d[k]);
+            let (lo, hi, ok, dk) = (b.min[k] - e, b.max[k] + e, o[k], d[k]);
             if dk == 0.0 {
                 if ok < lo || ok > hi {
-                    return false;
+                    return None;
                 }
                 continue;
             }
-            let (mut a, mut c) = ((lo - ok) / dk, (hi - ok) / dk);
+            let inv = 1.0 / dk;
+            let (mut a, mut c) = ((lo - ok) * inv, (hi - ok) * inv);
             if a > c {
                 std::mem::swap(&mut a, &mut c);
             }
             t0 = t0.max(a);
             t1 = t1.min(c);
             if t0 > t1 {
-                return false;
+                return None;
             }
         }
-        true
+        Some(t0)
+    }
+
+    /// The stab of face `g` if the fat ray meets it within its range.
+    fn stab(&self, faces: &SceneFaces, g: u32) -> Option<Stab> {
+        let s = classify_stab(&faces.tris[g as usize], &self.line, self.eps);
+        (s.kind != StabKind::None && s.t >= self.t_min && s.t <= self.t_max).then_some(s)
     }
 }
 
 /// Every face the fat ray stabs (global id, stab), in visiting order (along the line, then
-/// nearer the line, then by id): the cast's candidates.
-pub fn stabbed_faces(faces: &SceneFaces, ray: &FatRay) -> Vec<(u32, super::predicates::Stab)> {
-    let mut out = Vec::new();
-    faces.bvh.query_where(
-        |b| ray.may_meet(b),
-        |g| {
-            let s = classify_stab(&faces.tris[g as usize], &ray.line, ray.eps);
-            if s.kind != StabKind::None && s.t >= ray.t_min && s.t <= ray.t_max {
-                out.push((g, s));
-            }
-        },
-    );
+/// nearer the line, then by id), by a pass over all faces: the reference the ordered
+/// traversal of [`cast`] must agree with.
+pub fn stabbed_faces(faces: &SceneFaces, ray: &FatRay) -> Vec<(u32, Stab)> {
+    let mut out: Vec<(u32, Stab)> = (0..faces.tris.len() as u32)
+        .filter_map(|g| ray.stab(faces, g).map(|s| (g, s)))
+        .collect();
     out.sort_by(stab_order);
     out
 }
@@ -219,36 +223,115 @@ struct Caster<'a> {
     cast: Cast,
 }
 
-/// Casts `ray` through the scene. Deterministic: faces are visited in (parameter, id) order.
+/// A pending stab, ordered for a min-heap by [`stab_order`].
+struct Pending((u32, Stab));
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Self) -> bool {
+        stab_order(&self.0, &o.0) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Pending {}
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Pending {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        stab_order(&o.0, &self.0)
+    }
+}
+
+impl<'a> Caster<'a> {
+    fn new(faces: &'a SceneFaces<'a>, ray: &'a FatRay) -> Caster<'a> {
+        Caster {
+            faces,
+            ray,
+            dir_family: LineFamily::Parallel { dir: ray.line.dir },
+            edge_roles: BTreeMap::new(),
+            decided: BTreeSet::new(),
+            in_multi: BTreeSet::new(),
+            slices: Vec::new(),
+            cast: Cast::default(),
+        }
+    }
+
+    /// Visits one stab unless the cast is over: `false` once past the blocker by ε.
+    fn step(&mut self, g: u32, stab: &Stab) -> bool {
+        if let Some(b) = &self.cast.blocker {
+            if stab.t > b.t + self.ray.eps {
+                return false;
+            }
+        }
+        self.visit(g, stab.kind, stab.t);
+        true
+    }
+
+    fn finish(self) -> (Cast, CastCounters) {
+        let mut counters = CastCounters::default();
+        if let Some(b) = &self.cast.blocker {
+            match b.kind {
+                BlockerKind::MultiFace => counters.multi_face_blocks += 1,
+                BlockerKind::BlockerFan => counters.blocker_fans += 1,
+                _ => {}
+            }
+        }
+        counters.multi_faces = self.cast.multi_faces;
+        (self.cast, counters)
+    }
+}
+
+/// Casts `ray` through the scene: the BVH yields faces by where the fat segment enters
+/// their boxes, so a stab is visited once no face still to come can be nearer, and the walk
+/// ends ε past the blocker. Deterministic: stabs are visited in (parameter, distance, id)
+/// order, the order of [`stabbed_faces`].
 pub fn cast(faces: &SceneFaces, ray: &FatRay) -> (Cast, CastCounters) {
-    let mut c = Caster {
-        faces,
-        ray,
-        dir_family: LineFamily::Parallel { dir: ray.line.dir },
-        edge_roles: BTreeMap::new(),
-        decided: BTreeSet::new(),
-        in_multi: BTreeSet::new(),
-        slices: Vec::new(),
-        cast: Cast::default(),
-    };
-    let mut counters = CastCounters::default();
-    for (g, stab) in stabbed_faces(faces, ray) {
-        if let Some(b) = &c.cast.blocker {
-            if stab.t > b.t + ray.eps {
+    let mut c = Caster::new(faces, ray);
+    let mut pending: std::collections::BinaryHeap<Pending> = std::collections::BinaryHeap::new();
+    let mut over = false;
+    faces.bvh.for_each_by_entry(
+        |b| ray.entry(b),
+        |key, g| {
+            // Every face still to come has its stab at or after `key`.
+            while pending.peek().is_some_and(|p| p.0 .1.t < key) {
+                let Pending((h, st)) = pending.pop().unwrap();
+                if !c.step(h, &st) {
+                    over = true;
+                    return ControlFlow::Break(());
+                }
+            }
+            // Nothing from here on is within ε of the blocker's depth.
+            if c.cast.blocker.as_ref().is_some_and(|b| key > b.t + ray.eps) {
+                over = true;
+                return ControlFlow::Break(());
+            }
+            if let Some(st) = ray.stab(faces, g) {
+                pending.push(Pending((g, st)));
+            }
+            ControlFlow::Continue(())
+        },
+    );
+    if !over {
+        while let Some(Pending((h, st))) = pending.pop() {
+            if !c.step(h, &st) {
                 break;
             }
         }
-        c.visit(g, stab.kind, stab.t);
     }
-    if let Some(b) = &c.cast.blocker {
-        match b.kind {
-            BlockerKind::MultiFace => counters.multi_face_blocks += 1,
-            BlockerKind::BlockerFan => counters.blocker_fans += 1,
-            _ => {}
+    c.finish()
+}
+
+/// [`cast`] over [`stabbed_faces`] (every face classified, then sorted): the brute-force
+/// reference.
+pub fn cast_brute(faces: &SceneFaces, ray: &FatRay) -> (Cast, CastCounters) {
+    let mut c = Caster::new(faces, ray);
+    for (g, st) in stabbed_faces(faces, ray) {
+        if !c.step(g, &st) {
+            break;
         }
     }
-    counters.multi_faces = c.cast.multi_faces;
-    (c.cast, counters)
+    c.finish()
 }
 
 /// What a cast used (for the report).
@@ -877,29 +960,93 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (rng >> 11) as f64 / (1u64 << 53) as f64
         };
-        for _ in 0..300 {
-            let (x, z) = (next() * 3.0 - 1.0, next() * 3.0 - 1.0);
+        let (mut hits, mut multi) = (0, 0);
+        for n in 0..300 {
+            // Half the rays aim within 2ε of a vertex of the fine patch or the box's top.
+            let (x, y, z) = match n % 3 {
+                0 => (next() * 3.0 - 1.0, 0.5, next() * 3.0 - 1.0),
+                1 => (
+                    0.2 + 0.004 * (next() * 11.0).floor() + (next() - 0.5) * 0.02,
+                    3.0,
+                    0.2 + 0.004 * (next() * 11.0).floor() + (next() - 0.5) * 0.02,
+                ),
+                _ => ((next() * 2.0).floor() + (next() - 0.5) * 0.02, 2.0, next()),
+            };
             let tilt = DVec3::new(next() - 0.5, -2.0, next() - 0.5);
             let ray = FatRay::from_light(
                 &LineFamily::Parallel {
                     dir: tilt.normalize(),
                 },
-                DVec3::new(x, 0.5, z),
+                DVec3::new(x, y, z),
                 100.0,
                 EPS,
             )
             .unwrap();
-            let mut brute: Vec<(u32, super::super::predicates::Stab)> = (0..s.tris.len() as u32)
-                .map(|g| (g, classify_stab(&s.tris[g as usize], &ray.line, EPS)))
-                .filter(|(_, st)| st.kind != StabKind::None)
-                .collect();
-            brute.sort_by(stab_order);
-            assert_eq!(stabbed_faces(&s, &ray), brute);
-            // The blocker, if any, is no nearer than the first stabbed face.
-            let (c, _) = cast(&s, &ray);
+            let brute = stabbed_faces(&s, &ray);
+            // The ordered traversal visits exactly what the brute-force pass does.
+            let (c, k) = cast(&s, &ray);
+            assert_eq!((&c, k), (&cast_brute(&s, &ray).0, cast_brute(&s, &ray).1));
+            hits += c.stabbed.len() + c.blocker.is_some() as usize;
+            multi += (k.multi_faces > 0) as usize;
+            // The blocker, if any, is no nearer than the first stabbed face, and everything
+            // stabbed lies within ε of the line.
             if let (Some(b), Some(first)) = (&c.blocker, brute.first()) {
                 assert!(b.t >= first.1.t);
             }
+            for (e, _) in &c.stabbed {
+                let d = match *e {
+                    Element::Vertex { instance, vertex } => vertex_line_distance(
+                        p.instances[instance as usize].weld.positions[vertex as usize],
+                        &ray.line,
+                    ),
+                    Element::Edge { instance, edge } => {
+                        let m = &p.instances[instance as usize];
+                        let v = m.topology.edges[edge as usize].v;
+                        edge_line_distance(
+                            m.weld.positions[v[0] as usize],
+                            m.weld.positions[v[1] as usize],
+                            &ray.line,
+                        )
+                        .0
+                    }
+                };
+                assert!(d <= EPS, "{e:?} at {d}");
+            }
+        }
+        assert!(hits > 150, "{hits} interactions");
+        assert!(multi > 20, "{multi} casts built multi-faces");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Any line: the BVH-ordered cast equals the brute-force one, and what it reports
+        /// does not depend on where along the line its origin is.
+        #[test]
+        fn ordered_cast_equals_brute_force(
+            x in -1.5..2.5f64, z in -1.5..2.5f64, y in 0.0..3.5f64,
+            dx in -1.0..1.0f64, dz in -1.0..1.0f64,
+        ) {
+            let p = prepared(&[
+                cuboid(DVec3::new(0.0, 1.0, 0.0), DVec3::new(1.0, 2.0, 1.0)),
+                cuboid(DVec3::new(1.004, 1.0, 0.0), DVec3::new(2.0, 2.0, 1.0)),
+                grid(6, -3.0, -3.0, 6.0, 0.0),
+                grid(12, 0.2, 0.2, 0.03, 3.0),
+            ]);
+            let s = scene(&p);
+            let family = LineFamily::Parallel { dir: DVec3::new(dx, -2.0, dz).normalize() };
+            let ray = FatRay::from_light(&family, DVec3::new(x, y, z), 100.0, EPS).unwrap();
+            let ordered = cast(&s, &ray);
+            proptest::prop_assert_eq!(&ordered, &cast_brute(&s, &ray));
+            let far = FatRay::from_light(&family, DVec3::new(x, y, z), 150.0, EPS).unwrap();
+            let (c, k) = cast(&s, &far);
+            proptest::prop_assert_eq!(k, ordered.1);
+            let names = |c: &Cast| c.stabbed.iter().map(|(e, _)| *e).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(names(&c), names(&ordered.0));
+            // The same blocker (which of an edge's faces names it may differ at equal depth).
+            proptest::prop_assert_eq!(
+                c.blocker.map(|b| (b.kind, b.elements)),
+                ordered.0.blocker.map(|b| (b.kind, b.elements))
+            );
         }
     }
 }
