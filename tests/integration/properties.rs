@@ -97,7 +97,7 @@ fn scene_glb(boxes: &[BoxDesc]) -> Vec<u8> {
         for i in &indices {
             bin.extend_from_slice(&i.to_le_bytes());
         }
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(json!({"buffer": 0, "byteOffset": start, "byteLength": indices.len() * 2, "target": 34963}));
