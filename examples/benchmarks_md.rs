@@ -241,7 +241,7 @@ fn main() {
             std::fs::copy(src.join(from), docs.join(to)).unwrap_or_else(|e| panic!("{from}: {e}"));
             let _ = write!(md, "![{from}]({}/{to}) ", docs_rel.display());
         }
-        md.push_str("\n\nError maps: |baked − truth| per cell of the receivers, black 0 → purple → orange → yellow 1; grey: not a receiver.\n");
+        md.push_str("\n\nError maps: |baked − truth| per cell of the receivers, dark blue 0 → purple → orange → yellow 1, lighter where a face looks at the camera; grey: not a receiver.\n");
     }
     std::fs::write(&md_path, md).expect("write BENCHMARKS.md");
 }

@@ -398,11 +398,11 @@ fn median(v: &[f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// A colour ramp for |error| ∈ [0, 1] (black → purple → orange → pale yellow, after
-/// matplotlib's inferno), linear RGB.
+/// A colour ramp for |error| ∈ [0, 1] (dark blue → purple → orange → pale yellow, after
+/// matplotlib's inferno; not black at 0, so shading shows the shape), linear RGB.
 pub fn error_color(e: f64) -> DVec3 {
     const STOPS: [(f64, [f64; 3]); 5] = [
-        (0.0, [0.0, 0.0, 0.015]),
+        (0.0, [0.03, 0.05, 0.2]),
         (0.25, [0.12, 0.01, 0.2]),
         (0.5, [0.6, 0.06, 0.1]),
         (0.75, [0.96, 0.3, 0.01]),
@@ -429,6 +429,13 @@ pub fn error_map_png(
 ) -> Result<Vec<u8>, SweepError> {
     let camera = Camera::framing(scene);
     let grey = DVec3::splat(0.25);
+    // Lighter where a face looks at the camera, so shapes of one error colour stay visible.
+    let shade = |corners: &[DVec3; 3]| {
+        let n = (corners[1] - corners[0])
+            .cross(corners[2] - corners[0])
+            .normalize_or_zero();
+        0.5 + 0.5 * n.dot((camera.eye - corners[0]).normalize_or_zero()).abs()
+    };
     let mut tris: Vec<ColoredTriangle> = Vec::with_capacity(grid.cells.len());
     for (cell, corners) in grid.cells.iter().zip(&grid.corners) {
         let color = match (cell.factor, locator.value_at(cell.instance, cell.position)) {
@@ -437,7 +444,7 @@ pub fn error_map_png(
         };
         tris.push(ColoredTriangle {
             corners: *corners,
-            colors: [color; 3],
+            colors: [color * shade(corners); 3],
         });
     }
     let receiving: std::collections::HashSet<usize> =
@@ -447,9 +454,10 @@ pub fn error_map_png(
             continue;
         }
         for t in &inst.triangles {
+            let corners = t.map(|v| inst.positions[v as usize]);
             tris.push(ColoredTriangle {
-                corners: t.map(|v| inst.positions[v as usize]),
-                colors: [grey; 3],
+                corners,
+                colors: [grey * shade(&corners); 3],
             });
         }
     }
