@@ -624,7 +624,7 @@ fn spider_soup_file_and_its_indexed_twin() {
 }
 
 #[test]
-#[ignore = "issue 6: T-junctions in the refaceted engine (instance 0: welded boundary 0 → 1840); also ~40 s in a test build"]
+#[ignore = "issue 6: T-junctions in the refaceted engine (instance 0: welded boundary 0 → 1840); also ~25 s in a test build"]
 fn cad_soup_with_zero_area_duplicate_and_nonmanifold_faces() {
     let scene = with_ground(load(&shared_scene("2CylinderEngine/2CylinderEngine.glb")));
     let opts = options(EpsilonSpec::default(), &[DVec3::new(0.3, -1.0, 0.2)]);
