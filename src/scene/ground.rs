@@ -117,7 +117,7 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
         json!({"name": GROUND_NAME, "primitives": [{"attributes": {"POSITION": pos}, "indices": idx}]}),
     );
     let node = push(root, "nodes", json!({"name": GROUND_NAME, "mesh": mesh}));
-    let scene_index = root.get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
+    let mut scene_index = root.get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
     if root
         .get("scenes")
         .and_then(|s| s.get(scene_index))
@@ -139,10 +139,8 @@ pub fn with_ground_plane(scene: Scene, size: f64) -> Result<Scene, LoadError> {
             }
         }
         let roots: Vec<usize> = (0..node).filter(|&i| !has_parent[i]).collect();
-        let s = push(root, "scenes", json!({ "nodes": roots }));
-        if s != scene_index {
-            root["scene"] = json!(s);
-        }
+        scene_index = push(root, "scenes", json!({ "nodes": roots }));
+        root["scene"] = json!(scene_index);
     }
     let scene_nodes = &mut root["scenes"][scene_index]["nodes"];
     if !scene_nodes.is_array() {
