@@ -89,8 +89,12 @@ pub struct VisibilityStats {
     /// Candidates eliminated as redundant: their natives were met by a kept ESL within ε
     /// (the combinatorial and the topological criterion).
     pub esls_redundant: u64,
-    /// Candidates whose cast was blocked before meeting all their natives.
+    /// Candidates whose cast was blocked before meeting all their natives (including those
+    /// found hidden in the swath plane without casting).
     pub esls_invalid: u64,
+    /// Invalid candidates decided in the swath plane: an occluder's face crosses the line
+    /// through its interior before the natives.
+    pub esls_hidden_in_plane: u64,
     /// Places along swaths where only invalid ESLs fell: the swath is not cut there.
     pub esl_cuts_dropped: u64,
     /// Fat rays cast to validate ESLs.
@@ -126,6 +130,7 @@ impl AddAssign for VisibilityStats {
         self.esl_candidates += o.esl_candidates;
         self.esls_redundant += o.esls_redundant;
         self.esls_invalid += o.esls_invalid;
+        self.esls_hidden_in_plane += o.esls_hidden_in_plane;
         self.esl_cuts_dropped += o.esl_cuts_dropped;
         self.fat_rays_cast += o.fat_rays_cast;
         self.multi_faces += o.multi_faces;

@@ -129,6 +129,8 @@ struct Event {
     /// says, so that boundaries end exactly at the receiver's edges (receiver edges are
     /// generators of the boundary on that face).
     receiver_border: bool,
+    /// The native's point in the swath frame (a segment endpoint), if not on the edge.
+    at: Option<DVec2>,
 }
 
 /// The element a segment endpoint lies on (a welded vertex, or an edge crossing the plane).
@@ -194,6 +196,7 @@ pub fn trace_swath(
                 vertex: ends[0],
             }),
             receiver_border: false,
+            at: None,
         },
         Event {
             s: 1.0,
@@ -202,6 +205,7 @@ pub fn trace_swath(
                 vertex: ends[1],
             }),
             receiver_border: false,
+            at: None,
         },
     ];
     let edge_2d = PlaneSegment {
@@ -218,6 +222,7 @@ pub fn trace_swath(
                     s,
                     native: element_of(&seg.end[e]),
                     receiver_border: faces.is_receiver[seg.face as usize],
+                    at: Some(seg.q[e]),
                 });
             }
         }
@@ -229,6 +234,7 @@ pub fn trace_swath(
                     s,
                     native: None,
                     receiver_border: false,
+                    at: None,
                 });
                 stats.intersection_events += 1;
             }
@@ -242,6 +248,7 @@ pub fn trace_swath(
                         s,
                         native: None,
                         receiver_border: false,
+                        at: None,
                     });
                     stats.intersection_events += 1;
                 }
@@ -288,6 +295,11 @@ pub fn trace_swath(
             stats.esl_candidates += 1;
             if kept.iter().any(|c| natives.iter().all(|n| c.met(n, faces))) {
                 stats.esls_redundant += 1;
+                continue;
+            }
+            if hidden_in_plane(&frame, &segments, faces, ev, s_tol, eps) {
+                stats.esls_invalid += 1;
+                stats.esls_hidden_in_plane += 1;
                 continue;
             }
             let Some(ray) = FatRay::from_light(family, edge_point(ev.s), faces.diagonal, eps)
@@ -400,6 +412,45 @@ pub fn trace_swath(
             stats.swaths_unlanded += 1;
         }
     }
+}
+
+/// Whether the candidate ESL at `ev` is certainly invalid by the faces crossing the swath
+/// plane: an occluder's segment crosses its line more than ε (along the line) before the
+/// farther of the edge and the native point (which the fat ray then cannot reach), away
+/// from the segment's ends (by the topological tolerance
+/// `s_tol`, ε across the shaft), so the line passes through that face's interior. Such a
+/// candidate's fat ray would be stopped there; it is counted invalid without casting.
+fn hidden_in_plane(
+    frame: &SwathFrame,
+    segments: &[PlaneSegment],
+    faces: &SceneFaces,
+    ev: &Event,
+    s_tol: f64,
+    eps: f64,
+) -> bool {
+    let (e, d) = frame.line(ev.s);
+    let scale = frame.tau_scale(ev.s);
+    let tau_native = ev
+        .at
+        .map(|q| (q - e).dot(d) / d.length_squared())
+        .unwrap_or(0.0)
+        .max(0.0);
+    segments.iter().any(|seg| {
+        if !faces.is_occluder[seg.face as usize]
+            || ev.s < seg.s_range[0] + s_tol
+            || ev.s > seg.s_range[1] - s_tol
+        {
+            return false;
+        }
+        let Some((tau, _)) = hit(frame, seg, ev.s) else {
+            return false;
+        };
+        // Behind a point light: not between it and anything.
+        if frame.parallel_dir.is_none() && tau <= -1.0 {
+            return false;
+        }
+        (tau - tau_native) * scale < -eps
+    })
 }
 
 /// A valid ESL is degenerate when its cast met generators beyond its natives (and the
