@@ -238,4 +238,32 @@ mod tests {
         let ridge = [DVec3::new(0.5, -1.0, 1.0), DVec3::new(0.5, -1.0, -1.0)];
         assert_eq!(classify_edge(a, b, &ridge, &lamp, EPS), EdgeRole::Generator);
     }
+
+    proptest::proptest! {
+        /// The vertex test does not depend on the order of the faces, the order of each
+        /// face's corners, the scale or the position of the fan.
+        #[test]
+        fn vertex_test_is_order_scale_and_offset_free(
+            heights in proptest::collection::vec(-1.0..1.0f64, 3..9),
+            dir in (-1.0..1.0f64, -1.0..-0.1f64, -1.0..1.0f64),
+            open in proptest::bool::ANY,
+            scale in proptest::sample::select(vec![1e-3, 1.0, 1e3]),
+            offset in proptest::sample::select(vec![0.0, 1e6]),
+        ) {
+            let n = heights.len();
+            let mut wedges = fan(n, |k| heights[k]);
+            if open {
+                wedges.pop();
+            }
+            let dir = DVec3::new(dir.0, dir.1, dir.2);
+            let base = classify_vertex(DVec3::ZERO, &wedges, dir);
+            let o = DVec3::splat(offset);
+            let moved: Vec<[DVec3; 2]> = wedges
+                .iter()
+                .rev()
+                .map(|[a, b]| [*b * scale + o, *a * scale + o])
+                .collect();
+            proptest::prop_assert_eq!(classify_vertex(o, &moved, dir), base);
+        }
+    }
 }
