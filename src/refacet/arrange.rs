@@ -637,10 +637,10 @@ impl Arrangement {
         self.prev_nodes = self.nodes.len();
 
         let mut inserts = Vec::new();
-        for (e, node) in grid.node_pairs(&self.nodes) {
+        grid.for_each_node_pair(&self.nodes, |e, node| {
             let e = e as usize;
             if fixed[e] || (!new[e] && node < old_nodes) {
-                continue;
+                return;
             }
             if let Some(param) = self.incidence(node, all[e]) {
                 inserts.push(Insert {
@@ -650,7 +650,7 @@ impl Arrangement {
                     crossing: false,
                 });
             }
-        }
+        });
 
         let mut cands = Vec::new();
         grid.for_each_pair(&new, |i, j| {
@@ -1001,20 +1001,19 @@ impl Grid {
         }
     }
 
-    /// (edge, node) pairs sharing a cell; each pair once (a node is in one cell).
-    fn node_pairs(&self, nodes: &[Node]) -> Vec<(u32, u32)> {
+    /// Calls `f(edge, node)` for the pairs sharing a cell; each pair once (a node is in one
+    /// cell). Not collected: a dense fan makes millions of pairs.
+    fn for_each_node_pair(&self, nodes: &[Node], mut f: impl FnMut(u32, u32)) {
         let mut by_cell: Vec<Vec<u32>> = vec![Vec::new(); self.cells.len()];
         for (i, n) in nodes.iter().enumerate() {
             by_cell[self.row(n.p.y) * self.g + self.col(n.p.x)].push(i as u32);
         }
-        let mut pairs = Vec::new();
         for (cell, ns) in self.cells.iter().zip(&by_cell) {
             for &e in cell {
                 for &n in ns {
-                    pairs.push((e, n));
+                    f(e, n);
                 }
             }
         }
-        pairs
     }
 }

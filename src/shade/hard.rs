@@ -5,7 +5,7 @@
 //! shadows and along the terminator of curved models alike. Area lights, which have no
 //! analytic boundaries yet, are sampled per output vertex.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -14,6 +14,7 @@ use crate::accel::Bvh;
 use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
 use crate::geom::rng::SplitMix64;
 use crate::geom::Tolerance;
+use crate::mesh::weld::{fast_map, FastMap};
 use crate::mesh::Prepared;
 use crate::plan::Plan;
 use crate::refacet::{self, FaceFrame, FaceInput, RefacetStats, Segment2};
@@ -157,6 +158,23 @@ pub fn bake_analytic(
     (prims, stats)
 }
 
+/// One input face's output triangles before vertices are shared between faces.
+#[derive(Default)]
+struct FacePieces {
+    /// Per output triangle: its corners' recipes and keys.
+    triangles: Vec<([VertexRecipe; 3], [PointKey; 3])>,
+    /// Per output triangle, per light: the hard light's value over the whole triangle (f32
+    /// bits), `u32::MAX` for area lights.
+    values: Vec<u32>,
+    rstats: RefacetStats,
+    split: bool,
+    failed: bool,
+}
+
+/// Faces refacetized in parallel at a time: bounds the pieces held before their vertices
+/// are shared.
+const FACE_CHUNK: usize = 1024;
+
 #[allow(clippy::too_many_arguments)]
 fn bake_instance(
     index: usize,
@@ -175,208 +193,107 @@ fn bake_instance(
     let mut rstats = RefacetStats::default();
     let (mut faces_split, mut failed) = (0u64, 0u64);
     let mut recipes: Vec<VertexRecipe> = Vec::new();
-    let mut values: Vec<Vec<f32>> = Vec::new();
-    let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
+    // Per output vertex: the face that made it and its triangle's hard-light values.
+    let mut vertex_face: Vec<u32> = Vec::new();
+    let mut vertex_values: Vec<u32> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
-    let mut index_of: HashMap<(PointKey, Vec<u32>), u32> = HashMap::new();
-    let empty: Vec<&Discontinuity> = Vec::new();
+    // Distinct per-triangle hard-light values (few), so a vertex key is two small parts.
+    let mut value_sets: Vec<u32> = Vec::new();
+    let mut value_set_of: FastMap<Vec<u32>, u32> = fast_map(4);
+    let mut index_of: FastMap<(PointKey, u32), u32> = fast_map(instance.positions.len());
 
-    for f in 0..instance.triangles.len() {
-        let orig = instance.triangles[f];
-        let welded = mesh.triangles[f];
-        let tri = mesh.face_positions(f);
-        let normal = mesh.face_normals[f];
-        let oriented = mesh.closed[f];
-        let key = FaceRef {
-            instance: index as u32,
-            face: f as u32,
-        };
-        let discs = by_face.get(&key).unwrap_or(&empty);
-
-        // The face's split points and segments, in its own frame.
-        let mut edge_splits: [Vec<f64>; 3] = Default::default();
-        let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
-        for k in 0..3 {
-            let (a, b) = (welded[k], welded[(k + 1) % 3]);
-            let edge = mesh.topology.face_edges[f][k];
-            let Some(edge) = Some(edge).filter(|&e| e != crate::mesh::NONE && a != b) else {
-                continue;
-            };
-            if let Some(ts) = splits.get(&(index as u32, edge)) {
-                let n = ts.len() as u32;
-                if a < b {
-                    edge_splits[k] = ts.clone();
-                    split_ids[k] = (0..n).map(|j| (edge, j)).collect();
-                } else {
-                    edge_splits[k] = ts.iter().rev().map(|t| 1.0 - t).collect();
-                    split_ids[k] = (0..n).rev().map(|j| (edge, j)).collect();
-                }
-            }
-        }
-        let frame = FaceFrame::new(tri);
-        let mut pieces: Option<refacet::FaceOutput> = None;
-        if let Some(frame) =
-            frame.filter(|_| !discs.is_empty() || edge_splits.iter().any(|s| !s.is_empty()))
-        {
-            let input = FaceInput {
-                corners: frame.corners_2d(tri),
-                edge_splits: edge_splits.clone(),
-                segments: discs
-                    .iter()
-                    .map(|d| Segment2 {
-                        a: frame.to_2d(d.a.position()),
-                        b: frame.to_2d(d.b.position()),
-                        tag: d.light,
-                    })
-                    .collect(),
-            };
-            let mut result = refacet::refacet_face(&input, merge_tol, &mut rstats);
-            if let Err(refacet::RefacetError::MissingSplit { .. }) = result {
-                // A boundary reaching an edge where the neighbour has no split (a visibility
-                // gap, not yet understood in every case): end every segment a few merge
-                // tolerances inside the face instead. No crack or T-junction can result;
-                // the boundary stops short of the edge by that much.
-                rstats.retried_inside += 1;
-                let centroid = (input.corners[0] + input.corners[1] + input.corners[2]) / 3.0;
-                let pull = |p: glam::DVec2| {
-                    let d = centroid - p;
-                    let len = d.length();
-                    if len > 8.0 * merge_tol {
-                        p + d * (4.0 * merge_tol / len)
-                    } else {
-                        p
-                    }
-                };
-                let mut inside = input.clone();
-                for seg in &mut inside.segments {
-                    seg.a = pull(seg.a);
-                    seg.b = pull(seg.b);
-                }
-                result = refacet::refacet_face(&inside, merge_tol, &mut rstats);
-            }
-            match result {
-                Ok(out) => {
-                    faces_split += (out.triangles.len() > 1) as u64;
-                    pieces = Some(out);
-                }
-                Err(e) => {
-                    if std::env::var_os("EPSBAKE_DEBUG_REFACET").is_some() {
-                        eprintln!("refacet instance {index} face {f}: {e}");
-                    }
-                    failed += 1
-                }
-            }
-        }
-
-        // Each output triangle: (recipes and keys of its corners).
-        let mut local: Vec<([VertexRecipe; 3], [PointKey; 3])> = Vec::new();
-        match &pieces {
-            Some(out) => {
-                let split_offset =
-                    |k: usize| 3 + edge_splits[..k].iter().map(Vec::len).sum::<usize>();
-                let point_key = |p: usize| -> PointKey {
-                    if p < 3 {
-                        return PointKey::Corner(orig[p]);
-                    }
-                    for k in 0..3 {
-                        let (lo, n) = (split_offset(k), edge_splits[k].len());
-                        if p >= lo && p < lo + n {
-                            let (edge, j) = split_ids[k][p - lo];
-                            let (a, b) = (orig[k], orig[(k + 1) % 3]);
-                            return PointKey::Edge(a.min(b), a.max(b), edge, j);
-                        }
-                    }
-                    PointKey::Interior(f as u32, p as u32)
-                };
-                // Edge points take the canonical parameter of their welded edge, from its low
-                // end, so both faces of the edge build bit-identical positions.
-                let recipe_of = |p: usize| -> VertexRecipe {
-                    for k in 0..3 {
-                        let (lo, n) = (split_offset(k), edge_splits[k].len());
-                        if p >= lo && p < lo + n {
-                            let (edge, j) = split_ids[k][p - lo];
-                            let t = splits[&(index as u32, edge)][j as usize];
-                            let (a, b) = (k, (k + 1) % 3);
-                            let (from, to) = if welded[a] < welded[b] {
-                                (a, b)
-                            } else {
-                                (b, a)
-                            };
-                            return VertexRecipe {
-                                src: [orig[from], orig[to], orig[from]],
-                                weight: [1.0 - t, t, 0.0],
-                            };
-                        }
-                    }
-                    out.points[p].recipe(orig)
-                };
-                for t in &out.triangles {
-                    let r = t.map(|p| recipe_of(p as usize));
-                    local.push((r, t.map(|p| point_key(p as usize))));
-                }
-            }
-            None => {
-                let r = [0, 1, 2].map(|k| VertexRecipe::original(orig[k]));
-                local.push((r, [0, 1, 2].map(|k| PointKey::Corner(orig[k]))));
-            }
-        }
-
-        for (recipe, keys) in local {
-            let corners =
-                recipe.map(|r| crate::reference::subdivide::eval(&instance.positions, &r));
-            let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
-            let point = ReceiverPoint {
-                position: centroid,
-                normal,
-                oriented,
-            };
-            // Hard lights: one value for the whole triangle.
-            let mut tri_values: Vec<u32> = Vec::with_capacity(n_lights);
-            for (l, light) in lights.iter().enumerate() {
-                if light.kind.is_area() {
-                    tri_values.push(u32::MAX);
-                } else {
-                    let (irr, away) = sampler.irradiance(&point, light, l as u64);
-                    tri_values.push((irr.visibility(away) as f32).to_bits());
-                }
-            }
-            let mut ids = [0u32; 3];
-            for c in 0..3 {
-                let k = (keys[c], tri_values.clone());
-                let id = match index_of.get(&k) {
-                    Some(&id) => id,
+    // Faces are split and shaded in parallel, a chunk at a time; their pieces are merged in
+    // face order, so vertex ids do not depend on the thread count.
+    let n_faces = instance.triangles.len();
+    for first in (0..n_faces).step_by(FACE_CHUNK) {
+        let pieces: Vec<FacePieces> = (first..(first + FACE_CHUNK).min(n_faces))
+            .into_par_iter()
+            .map(|f| {
+                face_pieces(
+                    index, f, scene, prepared, lights, sampler, splits, by_face, merge_tol,
+                )
+            })
+            .collect();
+        for (i, face) in pieces.into_iter().enumerate() {
+            let f = first + i;
+            rstats += face.rstats;
+            faces_split += face.split as u64;
+            failed += face.failed as u64;
+            for (t, (recipe, keys)) in face.triangles.into_iter().enumerate() {
+                let tri_values = &face.values[t * n_lights..(t + 1) * n_lights];
+                let set = match value_set_of.get(tri_values) {
+                    Some(&s) => s,
                     None => {
-                        let id = recipes.len() as u32;
-                        recipes.push(recipe[c]);
-                        let p = ReceiverPoint {
-                            position: corners[c],
-                            normal,
-                            oriented,
-                        };
-                        let mut vals = Vec::with_capacity(n_lights);
-                        let mut irrs = Vec::with_capacity(n_lights);
-                        for (l, light) in lights.iter().enumerate() {
-                            let seed = SplitMix64::seed_from(&[index as u64, id as u64, l as u64]);
-                            let (irr, away) = sampler.irradiance(&p, light, seed);
-                            let v = if light.kind.is_area() {
-                                irr.visibility(away) as f32
-                            } else {
-                                f32::from_bits(tri_values[l])
-                            };
-                            vals.push(v);
-                            irrs.push((irr.unoccluded * v as f64, irr.unoccluded));
-                        }
-                        values.push(vals);
-                        irradiance.push(irrs);
-                        index_of.insert(k, id);
-                        id
+                        let s = value_set_of.len() as u32;
+                        value_set_of.insert(tri_values.to_vec(), s);
+                        value_sets.extend_from_slice(tri_values);
+                        s
                     }
                 };
-                ids[c] = id;
+                let mut ids = [0u32; 3];
+                for c in 0..3 {
+                    let next = recipes.len() as u32;
+                    let id = *index_of.entry((keys[c], set)).or_insert(next);
+                    if id == next {
+                        recipes.push(recipe[c]);
+                        vertex_face.push(f as u32);
+                        vertex_values.push(set);
+                    }
+                    ids[c] = id;
+                }
+                triangles.push(ids);
             }
-            triangles.push(ids);
         }
     }
+    drop(index_of);
+
+    // Each output vertex's values: the hard lights' from its triangle, area lights sampled
+    // at the vertex (in parallel; seeded by vertex id, so independent of the thread count).
+    let n = recipes.len();
+    let vertex_shade = |v: usize, vals: &mut [f32]| -> f32 {
+        let f = vertex_face[v] as usize;
+        let p = ReceiverPoint {
+            position: crate::reference::subdivide::eval(&instance.positions, &recipes[v]),
+            normal: mesh.face_normals[f],
+            oriented: mesh.closed[f],
+        };
+        let set = vertex_values[v] as usize;
+        let tri_values = &value_sets[set * n_lights..(set + 1) * n_lights];
+        let (mut occ, mut unocc) = (0.0, 0.0);
+        for (l, light) in lights.iter().enumerate() {
+            let seed = SplitMix64::seed_from(&[index as u64, v as u64, l as u64]);
+            let (irr, away) = sampler.irradiance(&p, light, seed);
+            let value = if light.kind.is_area() {
+                irr.visibility(away) as f32
+            } else {
+                f32::from_bits(tri_values[l])
+            };
+            vals[l] = value;
+            occ += weights[l] * (irr.unoccluded * value as f64);
+            unocc += weights[l] * irr.unoccluded;
+        }
+        let away = vals.iter().all(|x| *x == 0.0);
+        Irradiance {
+            occluded: occ,
+            unoccluded: unocc,
+            rays: 0,
+        }
+        .visibility(away) as f32
+    };
+    let mut visibility = vec![0f32; n * n_lights];
+    let mut factor = vec![0f32; n];
+    if n_lights == 0 {
+        for (v, x) in factor.iter_mut().enumerate() {
+            *x = vertex_shade(v, &mut []);
+        }
+    } else {
+        visibility
+            .par_chunks_mut(n_lights)
+            .zip(factor.par_iter_mut())
+            .enumerate()
+            .for_each(|(v, (vals, x))| *x = vertex_shade(v, vals));
+    }
+    drop((vertex_face, vertex_values));
 
     let untouched = faces_split == 0
         && failed == 0
@@ -385,26 +302,6 @@ fn bake_instance(
             .iter()
             .enumerate()
             .all(|(v, r)| *r == VertexRecipe::original(v as u32));
-    let n = recipes.len();
-    let mut visibility = Vec::with_capacity(n * n_lights);
-    let mut factor = Vec::with_capacity(n);
-    for v in 0..n {
-        visibility.extend_from_slice(&values[v]);
-        let (mut occ, mut unocc) = (0.0, 0.0);
-        for (l, (o, u)) in irradiance[v].iter().enumerate() {
-            occ += weights[l] * o;
-            unocc += weights[l] * u;
-        }
-        let away = values[v].iter().all(|x| *x == 0.0);
-        factor.push(
-            Irradiance {
-                occluded: occ,
-                unoccluded: unocc,
-                rays: 0,
-            }
-            .visibility(away) as f32,
-        );
-    }
     let geometry = if untouched && triangles == instance.triangles {
         BakedGeometry::Original { vertex_count: n }
     } else {
@@ -426,4 +323,180 @@ fn bake_instance(
         faces_split,
         failed,
     )
+}
+
+/// Splits face `f` of instance `index` along its boundaries (if any) and decides each
+/// piece's hard-light values at its centroid.
+#[allow(clippy::too_many_arguments)]
+fn face_pieces(
+    index: usize,
+    f: usize,
+    scene: &Scene,
+    prepared: &Prepared,
+    lights: &[Light],
+    sampler: &Sampler,
+    splits: &EdgeSplits,
+    by_face: &BTreeMap<FaceRef, Vec<&Discontinuity>>,
+    merge_tol: f64,
+) -> FacePieces {
+    let instance = &scene.instances[index];
+    let mesh = &prepared.instances[index];
+    let mut res = FacePieces::default();
+    let orig = instance.triangles[f];
+    let welded = mesh.triangles[f];
+    let tri = mesh.face_positions(f);
+    let normal = mesh.face_normals[f];
+    let oriented = mesh.closed[f];
+    let key = FaceRef {
+        instance: index as u32,
+        face: f as u32,
+    };
+    let discs: &[&Discontinuity] = by_face.get(&key).map_or(&[], Vec::as_slice);
+
+    // The face's split points and segments, in its own frame.
+    let mut edge_splits: [Vec<f64>; 3] = Default::default();
+    let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
+    for k in 0..3 {
+        let (a, b) = (welded[k], welded[(k + 1) % 3]);
+        let edge = mesh.topology.face_edges[f][k];
+        let Some(edge) = Some(edge).filter(|&e| e != crate::mesh::NONE && a != b) else {
+            continue;
+        };
+        if let Some(ts) = splits.get(&(index as u32, edge)) {
+            let n = ts.len() as u32;
+            if a < b {
+                edge_splits[k] = ts.clone();
+                split_ids[k] = (0..n).map(|j| (edge, j)).collect();
+            } else {
+                edge_splits[k] = ts.iter().rev().map(|t| 1.0 - t).collect();
+                split_ids[k] = (0..n).rev().map(|j| (edge, j)).collect();
+            }
+        }
+    }
+    let frame = FaceFrame::new(tri);
+    let mut pieces: Option<refacet::FaceOutput> = None;
+    if let Some(frame) =
+        frame.filter(|_| !discs.is_empty() || edge_splits.iter().any(|s| !s.is_empty()))
+    {
+        let input = FaceInput {
+            corners: frame.corners_2d(tri),
+            edge_splits: edge_splits.clone(),
+            segments: discs
+                .iter()
+                .map(|d| Segment2 {
+                    a: frame.to_2d(d.a.position()),
+                    b: frame.to_2d(d.b.position()),
+                    tag: d.light,
+                })
+                .collect(),
+        };
+        let mut result = refacet::refacet_face(&input, merge_tol, &mut res.rstats);
+        if let Err(refacet::RefacetError::MissingSplit { .. }) = result {
+            // A boundary reaching an edge where the neighbour has no split (a visibility
+            // gap, not yet understood in every case): end every segment a few merge
+            // tolerances inside the face instead. No crack or T-junction can result;
+            // the boundary stops short of the edge by that much.
+            res.rstats.retried_inside += 1;
+            let centroid = (input.corners[0] + input.corners[1] + input.corners[2]) / 3.0;
+            let pull = |p: glam::DVec2| {
+                let d = centroid - p;
+                let len = d.length();
+                if len > 8.0 * merge_tol {
+                    p + d * (4.0 * merge_tol / len)
+                } else {
+                    p
+                }
+            };
+            let mut inside = input.clone();
+            for seg in &mut inside.segments {
+                seg.a = pull(seg.a);
+                seg.b = pull(seg.b);
+            }
+            result = refacet::refacet_face(&inside, merge_tol, &mut res.rstats);
+        }
+        match result {
+            Ok(pieces_out) => {
+                res.split = pieces_out.triangles.len() > 1;
+                pieces = Some(pieces_out);
+            }
+            Err(e) => {
+                if std::env::var_os("EPSBAKE_DEBUG_REFACET").is_some() {
+                    eprintln!("refacet instance {index} face {f}: {e}");
+                }
+                res.failed = true;
+            }
+        }
+    }
+
+    // Each output triangle: (recipes and keys of its corners).
+    let mut local: Vec<([VertexRecipe; 3], [PointKey; 3])> = Vec::new();
+    match &pieces {
+        Some(out) => {
+            let split_offset = |k: usize| 3 + edge_splits[..k].iter().map(Vec::len).sum::<usize>();
+            let point_key = |p: usize| -> PointKey {
+                if p < 3 {
+                    return PointKey::Corner(orig[p]);
+                }
+                for k in 0..3 {
+                    let (lo, n) = (split_offset(k), edge_splits[k].len());
+                    if p >= lo && p < lo + n {
+                        let (edge, j) = split_ids[k][p - lo];
+                        let (a, b) = (orig[k], orig[(k + 1) % 3]);
+                        return PointKey::Edge(a.min(b), a.max(b), edge, j);
+                    }
+                }
+                PointKey::Interior(f as u32, p as u32)
+            };
+            // Edge points take the canonical parameter of their welded edge, from its low
+            // end, so both faces of the edge build bit-identical positions.
+            let recipe_of = |p: usize| -> VertexRecipe {
+                for k in 0..3 {
+                    let (lo, n) = (split_offset(k), edge_splits[k].len());
+                    if p >= lo && p < lo + n {
+                        let (edge, j) = split_ids[k][p - lo];
+                        let t = splits[&(index as u32, edge)][j as usize];
+                        let (a, b) = (k, (k + 1) % 3);
+                        let (from, to) = if welded[a] < welded[b] {
+                            (a, b)
+                        } else {
+                            (b, a)
+                        };
+                        return VertexRecipe {
+                            src: [orig[from], orig[to], orig[from]],
+                            weight: [1.0 - t, t, 0.0],
+                        };
+                    }
+                }
+                out.points[p].recipe(orig)
+            };
+            for t in &out.triangles {
+                let r = t.map(|p| recipe_of(p as usize));
+                local.push((r, t.map(|p| point_key(p as usize))));
+            }
+        }
+        None => {
+            let r = [0, 1, 2].map(|k| VertexRecipe::original(orig[k]));
+            local.push((r, [0, 1, 2].map(|k| PointKey::Corner(orig[k]))));
+        }
+    }
+
+    for (recipe, _) in &local {
+        let corners = recipe.map(|r| crate::reference::subdivide::eval(&instance.positions, &r));
+        let point = ReceiverPoint {
+            position: (corners[0] + corners[1] + corners[2]) / 3.0,
+            normal,
+            oriented,
+        };
+        // Hard lights: one value for the whole triangle.
+        for (l, light) in lights.iter().enumerate() {
+            if light.kind.is_area() {
+                res.values.push(u32::MAX);
+            } else {
+                let (irr, away) = sampler.irradiance(&point, light, l as u64);
+                res.values.push((irr.visibility(away) as f32).to_bits());
+            }
+        }
+    }
+    res.triangles = local;
+    res
 }
