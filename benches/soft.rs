@@ -7,7 +7,8 @@
 //! accurate, with its time and triangles.
 //!
 //! `cargo bench --bench soft [-- --json]`. `EPSBAKE_BENCH_RUNS` (default 3; medians);
-//! `EPSBAKE_BENCH_QUICK=1`: one run of the rect fixture with fewer truth rays (CI smoke run).
+//! `EPSBAKE_BENCH_QUICK=1`: one run of the rect fixture with fewer truth rays (CI smoke run);
+//! `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT.
 
 mod common;
 
@@ -170,7 +171,9 @@ fn main() {
             "mean err"
         );
     }
-    for case in cases(quick) {
+    // `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT.
+    let only = std::env::var("EPSBAKE_BENCH_ONLY").unwrap_or_default();
+    for case in cases(quick).into_iter().filter(|c| c.name.contains(&only)) {
         let mut scene = epsbake::scene::load(&root.join(case.path)).expect("load");
         if case.ground {
             scene = epsbake::scene::with_ground_plane(scene, 3.0).expect("ground");

@@ -14,3 +14,4 @@ cargo test
 EPSBAKE_BENCH_QUICK=1 cargo bench --bench foundation
 EPSBAKE_BENCH_QUICK=1 cargo bench --bench bake
 EPSBAKE_BENCH_QUICK=1 cargo bench --bench analytic
+EPSBAKE_BENCH_QUICK=1 cargo bench --bench soft

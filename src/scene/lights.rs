@@ -516,6 +516,55 @@ mod tests {
     }
 
     #[test]
+    fn directional_light_with_an_angular_diameter_is_a_soft_sun() {
+        let nodes = json!([{"extensions": {"KHR_lights_punctual": {"light": 0}}}]);
+        let s = with_lights(
+            json!([{"type": "directional", "extras": {"epsbake": {"angularDiameter": 0.5}}}]),
+            json!([]),
+            nodes.clone(),
+        )
+        .unwrap();
+        match s.lights[0].kind {
+            LightKind::SoftSun { angular_diameter } => {
+                assert!((angular_diameter - 0.5f64.to_radians()).abs() < 1e-15)
+            }
+            k => panic!("{k:?}"),
+        }
+        // 0 is a hard sun; other extras are ignored.
+        let s = with_lights(
+            json!([{"type": "directional", "extras": {"epsbake": {"angularDiameter": 0}, "x": 1}}]),
+            json!([]),
+            nodes.clone(),
+        )
+        .unwrap();
+        assert_eq!(s.lights[0].kind, LightKind::Directional);
+        for (extras, problem) in [
+            (
+                json!({"epsbake": {"angularDiameter": -1}}),
+                "angularDiameter -1",
+            ),
+            (
+                json!({"epsbake": {"angularDiameter": 91}}),
+                "angularDiameter 91",
+            ),
+            (
+                json!({"epsbake": {"angularDiameter": "big"}}),
+                "not a number",
+            ),
+            (json!({"epsbake": 3}), "not an object"),
+        ] {
+            let e = with_lights(
+                json!([{"type": "directional", "extras": extras}]),
+                json!([]),
+                nodes.clone(),
+            )
+            .unwrap_err();
+            assert!(e.element.starts_with("light 0"), "{e}");
+            assert!(e.problem.contains(problem), "{problem}: {e}");
+        }
+    }
+
+    #[test]
     fn area_lights_scale_with_the_node() {
         let s = with_lights(
             json!([]),
