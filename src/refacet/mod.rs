@@ -351,6 +351,56 @@ pub fn refacet_face(
     })
 }
 
+/// A face that cannot be re-triangulated (zero area: collinear corners, or two corners
+/// welded together) but whose edges carry splits its neighbours use: the polygon of its
+/// corners and splits, fanned from its centroid. The triangles have no area to shade, but
+/// every split is a vertex on its edge, so the neighbours' split edges are matched exactly
+/// (no crack, no T-junction). Points are laid out as [`FaceOutput::points`] says (corners,
+/// splits in edge order, then the centroid); triangles follow the corners' order (not
+/// necessarily strictly counter-clockwise: the face may have no area), `constrained` is
+/// empty. `corners` only gives the points' `pos` (any values will do for a degenerate face).
+pub fn fan_face(corners: [DVec2; 3], edge_splits: &[Vec<f64>; 3]) -> FaceOutput {
+    let mut points: Vec<FacePoint> = (0..3).map(|k| corner_point(corners, k)).collect();
+    let mut polygon: Vec<u32> = Vec::new();
+    let mut split_points = Vec::new();
+    for (k, splits) in edge_splits.iter().enumerate() {
+        polygon.push(k as u32);
+        let k1 = (k + 1) % 3;
+        for &t in splits {
+            let mut bary = [0.0; 3];
+            bary[k] = 1.0 - t;
+            bary[k1] = t;
+            polygon.push((3 + split_points.len()) as u32);
+            split_points.push(FacePoint {
+                bary,
+                on_edge: Some((k as u8, t)),
+                pos: corners[k] * (1.0 - t) + corners[k1] * t,
+            });
+        }
+    }
+    points.extend(split_points);
+    let centre = points.len() as u32;
+    points.push(FacePoint {
+        bary: [1.0 / 3.0; 3],
+        on_edge: None,
+        pos: (corners[0] + corners[1] + corners[2]) / 3.0,
+    });
+    let n = polygon.len();
+    let mut triangles: Vec<[u32; 3]> = (0..n)
+        .map(|i| {
+            let t = [polygon[i], polygon[(i + 1) % n], centre];
+            let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+            [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
+        })
+        .collect();
+    triangles.sort_unstable();
+    FaceOutput {
+        points,
+        triangles,
+        constrained: Vec::new(),
+    }
+}
+
 fn corner_point(c: [DVec2; 3], k: usize) -> FacePoint {
     let mut bary = [0.0; 3];
     bary[k] = 1.0;

@@ -798,3 +798,28 @@ fn fan_of_1000_segments_through_one_point() {
         assert_eq!(stats.rounds_capped, 0);
     }
 }
+
+#[test]
+fn fan_face_keeps_every_split_on_the_boundary() {
+    // A collinear face (no frame, no area) whose neighbours split two of its edges.
+    let splits = [vec![0.25, 0.5], vec![], vec![0.75]];
+    let out = fan_face([DVec2::ZERO; 3], &splits);
+    assert_eq!(out.points.len(), 3 + 3 + 1);
+    assert_eq!(out.points[3].on_edge, Some((0, 0.25)));
+    assert_eq!(out.points[5].on_edge, Some((2, 0.75)));
+    assert_eq!(out.points[5].bary, [0.75, 0.0, 0.25]);
+    // Polygon 0, 3, 4, 1, 2, 5 fanned from the centroid 6: each polygon edge in exactly
+    // one triangle, in the corners' order.
+    assert_eq!(out.triangles.len(), 6);
+    let polygon = [0u32, 3, 4, 1, 2, 5];
+    for i in 0..6 {
+        let (a, b) = (polygon[i], polygon[(i + 1) % 6]);
+        let n = out
+            .triangles
+            .iter()
+            .filter(|t| (0..3).any(|k| t[k] == a && t[(k + 1) % 3] == b))
+            .count();
+        assert_eq!(n, 1, "edge {a} → {b}");
+    }
+    assert!(out.triangles.iter().all(|t| t.contains(&6)));
+}

@@ -222,8 +222,13 @@ fn bake_instance(
         let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
         for k in 0..3 {
             let (a, b) = (welded[k], welded[(k + 1) % 3]);
-            let edge = mesh.topology.face_edges[f][k];
-            let Some(edge) = Some(edge).filter(|&e| e != crate::mesh::NONE && a != b) else {
+            // A collapsed face (two corners welded together) has no edges in the topology,
+            // but its edge between distinct welded vertices is its neighbours' edge.
+            let edge = match mesh.topology.face_edges[f][k] {
+                crate::mesh::NONE if a != b => mesh.topology.find_edge(a, b),
+                e => Some(e),
+            };
+            let Some(edge) = edge.filter(|&e| e != crate::mesh::NONE && a != b) else {
                 continue;
             };
             if let Some(ts) = splits.get(&(index as u32, edge)) {
@@ -290,6 +295,12 @@ fn bake_instance(
                     failed += 1
                 }
             }
+        }
+        if pieces.is_none() && edge_splits.iter().any(|s| !s.is_empty()) {
+            // No area to split (or a failed split), but its neighbours split its edges:
+            // fan the polygon of corners and splits, so they are matched (no T-junction).
+            let corners = frame.map_or([glam::DVec2::ZERO; 3], |fr| fr.corners_2d(tri));
+            pieces = Some(refacet::fan_face(corners, &edge_splits));
         }
 
         // Each output triangle: (recipes and keys of its corners).

@@ -187,8 +187,12 @@ fn assert_cracks(scene: &Scene, bake: &Bake, what: &str, cracks: Cracks) {
         let out: Vec<DVec3> = vertices.iter().map(|r| eval(&inst.positions, r)).collect();
         let (li, ni) = open_edges(&inst.positions, &inst.triangles, weld);
         let (lo, no) = open_edges(&out, triangles, weld);
+        // No new boundary. The output may have less: where the bake welded (at ε) two
+        // input edges that the check's weld (ε/100) keeps apart, both are split at the same
+        // canonical parameters, and near their common end the split points fall within ε/100
+        // of each other, so the check joins pieces the input leaves open (2CylinderEngine).
         assert!(
-            (lo - li).abs() <= 1e-6 * li.max(bake.tolerance.scene_diagonal),
+            lo - li <= 1e-6 * li.max(bake.tolerance.scene_diagonal),
             "{what}: instance {} ({}): boundary length {li} → {lo}",
             b.instance,
             inst.node_name
@@ -624,7 +628,7 @@ fn spider_soup_file_and_its_indexed_twin() {
 }
 
 #[test]
-#[ignore = "issue 6: T-junctions in the refaceted engine (instance 0: welded boundary 0 → 1840); also ~40 s in a test build"]
+#[ignore = "issue 6: 12 faces fail to re-triangulate (intersection-line segments meeting an edge far from its splits; MissingSplit after the retry); the T-junctions are fixed; ~17 s in a test build"]
 fn cad_soup_with_zero_area_duplicate_and_nonmanifold_faces() {
     let scene = with_ground(load(&shared_scene("2CylinderEngine/2CylinderEngine.glb")));
     let opts = options(EpsilonSpec::default(), &[DVec3::new(0.3, -1.0, 0.2)]);
@@ -691,14 +695,16 @@ fn cad_parts() -> (Scene, BakeOptions) {
 
 #[test]
 fn cad_soup_parts_with_zero_area_faces() {
-    // Tolerated: completes, no refacet failure, values in range, and the mean error
-    // against the truth within the README's target (0.002). What fails is asserted by the
-    // ignored test below.
+    // Completes, no refacet failure, values in range, crack-free (no new welded boundary:
+    // faces collapsed by the weld and zero-area faces are split where their neighbours
+    // are), and the mean error against the truth within the README's target (0.002). What
+    // still fails (one far point) is asserted by the ignored test below.
     let (scene, opts) = cad_parts();
     let t = Instant::now();
     let bake = analytic(&scene, &opts);
     let seconds = t.elapsed().as_secs_f64();
     assert_values_in_range(&bake);
+    assert_crack_free(&scene, &bake, "2CylinderEngine parts", false);
     assert_eq!(bake.analytic.unwrap().faces_refacet_failed, 0);
     let r = truth(&scene, &bake, 0, 20_000);
     eprintln!(
@@ -710,7 +716,7 @@ fn cad_soup_parts_with_zero_area_faces() {
 }
 
 #[test]
-#[ignore = "issue 6: refaceted 2CylinderEngine parts have T-junctions (welded boundary 0 → 110 at weld ε/100, 7.8 at weld ε) and 1 of 19,898 far points misclassified"]
+#[ignore = "issue 6: 1 of 19,898 far points misclassified on 2CylinderEngine parts (the T-junctions are fixed: asserted above)"]
 fn cad_soup_parts_are_crack_free_and_exact() {
     let (scene, opts) = cad_parts();
     check_scene_with(
