@@ -220,6 +220,10 @@ pub struct RefacetStats {
     pub output_triangles: u64,
     /// Faces whose segments were pulled inside after a missing split (set by the caller).
     pub retried_inside: u64,
+    /// Segments left out of a face because they still met an edge away from its splits
+    /// after being pulled inside (set by the caller): thin faces, where pulling toward the
+    /// centroid runs along the edge.
+    pub segments_dropped_missing_split: u64,
 }
 
 impl AddAssign for RefacetStats {
@@ -237,6 +241,7 @@ impl AddAssign for RefacetStats {
         self.rounds_capped += o.rounds_capped;
         self.output_triangles += o.output_triangles;
         self.retried_inside += o.retried_inside;
+        self.segments_dropped_missing_split += o.segments_dropped_missing_split;
     }
 }
 

@@ -266,11 +266,25 @@ fn bake_instance(
                 // tolerances inside the face instead. No crack or T-junction can result;
                 // the boundary stops short of the edge by that much.
                 rstats.retried_inside += 1;
-                let centroid = (input.corners[0] + input.corners[1] + input.corners[2]) / 3.0;
+                let c = input.corners;
+                let centroid = (c[0] + c[1] + c[2]) / 3.0;
+                // Endpoints that already meet a corner or split (within the far-snap reach)
+                // stay: pulled along a thin face's edge they would miss it instead.
+                let nodes: Vec<glam::DVec2> = (0..3)
+                    .flat_map(|k| {
+                        let (a, b) = (c[k], c[(k + 1) % 3]);
+                        std::iter::once(a).chain(
+                            input.edge_splits[k]
+                                .iter()
+                                .map(move |&t| a * (1.0 - t) + b * t),
+                        )
+                    })
+                    .collect();
                 let pull = |p: glam::DVec2| {
                     let d = centroid - p;
                     let len = d.length();
-                    if len > 8.0 * merge_tol {
+                    let meets = nodes.iter().any(|n| n.distance(p) <= 4.0 * merge_tol);
+                    if len > 8.0 * merge_tol && !meets {
                         p + d * (4.0 * merge_tol / len)
                     } else {
                         p
@@ -282,6 +296,12 @@ fn bake_instance(
                     seg.b = pull(seg.b);
                 }
                 result = refacet::refacet_face(&inside, merge_tol, &mut rstats);
+                // Still missing (a thin face): leave that segment out, rather than the face.
+                while let Err(refacet::RefacetError::MissingSplit { segment, .. }) = result {
+                    inside.segments.remove(segment);
+                    rstats.segments_dropped_missing_split += 1;
+                    result = refacet::refacet_face(&inside, merge_tol, &mut rstats);
+                }
             }
             match result {
                 Ok(out) => {
