@@ -452,8 +452,13 @@ fn face_pieces(
     let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
     for k in 0..3 {
         let (a, b) = (welded[k], welded[(k + 1) % 3]);
-        let edge = mesh.topology.face_edges[f][k];
-        let Some(edge) = Some(edge).filter(|&e| e != crate::mesh::NONE && a != b) else {
+        // A collapsed face (two corners welded together) has no edges in the topology, but
+        // its edge between distinct welded vertices is its neighbours' edge.
+        let edge = match mesh.topology.face_edges[f][k] {
+            crate::mesh::NONE if a != b => mesh.topology.find_edge(a, b),
+            e => Some(e),
+        };
+        let Some(edge) = edge.filter(|&e| e != crate::mesh::NONE && a != b) else {
             continue;
         };
         if let Some(ts) = splits.get(&(index as u32, edge)) {
@@ -491,11 +496,25 @@ fn face_pieces(
             // tolerances inside the face instead. No crack or T-junction can result;
             // the boundary stops short of the edge by that much.
             res.rstats.retried_inside += 1;
-            let centroid = (input.corners[0] + input.corners[1] + input.corners[2]) / 3.0;
+            let c = input.corners;
+            let centroid = (c[0] + c[1] + c[2]) / 3.0;
+            // Endpoints that already meet a corner or split (within the far-snap reach) stay:
+            // pulled along a thin face's edge they would miss it instead.
+            let nodes: Vec<glam::DVec2> = (0..3)
+                .flat_map(|k| {
+                    let (a, b) = (c[k], c[(k + 1) % 3]);
+                    std::iter::once(a).chain(
+                        input.edge_splits[k]
+                            .iter()
+                            .map(move |&t| a * (1.0 - t) + b * t),
+                    )
+                })
+                .collect();
             let pull = |p: glam::DVec2| {
                 let d = centroid - p;
                 let len = d.length();
-                if len > 8.0 * merge_tol {
+                let meets = nodes.iter().any(|n| n.distance(p) <= 4.0 * merge_tol);
+                if len > 8.0 * merge_tol && !meets {
                     p + d * (4.0 * merge_tol / len)
                 } else {
                     p
@@ -507,6 +526,12 @@ fn face_pieces(
                 seg.b = pull(seg.b);
             }
             result = refacet::refacet_face(&inside, merge_tol, &mut res.rstats);
+            // Still missing (a thin face): leave that segment out, rather than the face.
+            while let Err(refacet::RefacetError::MissingSplit { segment, .. }) = result {
+                inside.segments.remove(segment);
+                res.rstats.segments_dropped_missing_split += 1;
+                result = refacet::refacet_face(&inside, merge_tol, &mut res.rstats);
+            }
         }
         match result {
             Ok(pieces_out) => {
@@ -520,6 +545,12 @@ fn face_pieces(
                 res.failed = true;
             }
         }
+    }
+    if pieces.is_none() && edge_splits.iter().any(|s| !s.is_empty()) {
+        // No area to split (or a failed split), but its neighbours split its edges: fan the
+        // polygon of corners and splits, so they are matched (no T-junction).
+        let corners = frame.map_or([glam::DVec2::ZERO; 3], |fr| fr.corners_2d(tri));
+        pieces = Some(refacet::fan_face(corners, &edge_splits));
     }
 
     // Each output triangle: (recipes and keys of its corners).
