@@ -25,7 +25,7 @@ use crate::geom::Aabb;
 use crate::mesh::Prepared;
 use crate::scene::{Light, LightKind};
 pub use family::LineFamily;
-pub use silhouette::{classify_edge, EdgeRole};
+pub use silhouette::{classify_edge, classify_silhouette, EdgeRole};
 
 /// A face of one instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -387,7 +387,7 @@ pub fn hard_boundaries(
                         own.extend(global_of(f));
                     }
                     st.edges_tested += 1;
-                    match classify_edge(a, b, &opposite, &family, eps) {
+                    match classify_silhouette(a, b, &opposite, &family, eps) {
                         EdgeRole::Generator => {
                             st.silhouette_edges += 1;
                             let mut pieces = Vec::new();

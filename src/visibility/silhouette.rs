@@ -54,6 +54,53 @@ pub fn classify_edge(
     }
 }
 
+/// The silhouette test for enumerating swaths: like [`classify_edge`] (edges along the lines
+/// within ε make no swath), but the sides of the faces are their exact sides, up to rounding
+/// ([`FOLD_SLACK`], as [`surface_continues`]), not ε-snapped. Snapping a face within ε of the plane onto it
+/// (counting it on neither side) makes every edge of a finely tessellated surface near its
+/// terminator a silhouette once ε is of the order of the facets, so the swaths — and the
+/// output — would grow with ε. With the exact sides the silhouette edges of a closed surface
+/// are one loop whatever ε, and ε merges what the swaths cast (ESLs, segments) as it should.
+/// The cast's edge test ([`classify_edge`]) keeps the ε snap: there it only decides whether
+/// an ESL is blocked, and the paper's rule is never to block a line that should pass.
+pub fn classify_silhouette(
+    a: DVec3,
+    b: DVec3,
+    opposite: &[DVec3],
+    family: &LineFamily,
+    eps: f64,
+) -> EdgeRole {
+    let edge = b - a;
+    let len = edge.length();
+    let d = family.dir_at((a + b) * 0.5);
+    if len == 0.0 || edge.cross(d).length() <= eps {
+        return EdgeRole::AlongLines;
+    }
+    if opposite.len() < 2 {
+        return EdgeRole::Generator;
+    }
+    // Heights from the edge's midpoint, so that the answer does not depend on which end is
+    // `a` (swapping the ends negates the normal and every height exactly).
+    let Some(n) = edge.cross(d).try_normalize() else {
+        return EdgeRole::AlongLines;
+    };
+    let m = (a + b) * 0.5;
+    let slack = FOLD_SLACK * len;
+    let (mut above, mut below) = (false, false);
+    for c in opposite {
+        let r = *c - m;
+        let h = n.dot(r);
+        let slack = slack.max(FOLD_SLACK * r.length());
+        above |= h > slack;
+        below |= h < -slack;
+    }
+    if above && below {
+        EdgeRole::Blocker
+    } else {
+        EdgeRole::Generator
+    }
+}
+
 /// Float slack (relative to the lengths involved, not ε) for [`surface_continues`].
 pub const FOLD_SLACK: f64 = 1e-9;
 
@@ -62,14 +109,19 @@ pub const FOLD_SLACK: f64 = 1e-9;
 /// line (beyond rounding, [`FOLD_SLACK`]). Unlike [`classify_edge`] this does not snap faces
 /// within ε of the plane onto it, so it stays meaningful for faces smaller than ε (the
 /// multi-face grows across such edges).
+///
+/// Heights are taken from the edge's midpoint, so the answer does not depend on which end is
+/// `a` (swapping the ends negates the normal and every height exactly): an edge's ends come
+/// in the order of the welded vertices' indices, which differ between a mesh and its soup.
 pub fn surface_continues(a: DVec3, b: DVec3, opposite: &[DVec3], dir: DVec3) -> bool {
     let normal = (b - a).cross(dir);
     let Some(n) = normal.try_normalize() else {
         return false;
     };
+    let m = (a + b) * 0.5;
     let (mut above, mut below) = (false, false);
     for c in opposite {
-        let r = *c - a;
+        let r = *c - m;
         let h = n.dot(r);
         let slack = FOLD_SLACK * r.length();
         above |= h > slack;
@@ -217,6 +269,47 @@ mod tests {
             classify_vertex(DVec3::ZERO, &shuffled, down),
             VertexRole::Blocker
         );
+    }
+
+    #[test]
+    fn silhouettes_do_not_multiply_with_eps() {
+        // An edge of a finely tessellated surface near its terminator, lit from above: one
+        // face dips just below the edge's vertical plane (within ε), the other rises well
+        // above it. The surface continues across the edge, so lines through it enter the
+        // surface: not a silhouette, whatever ε. The ε-snapped cast test counts the first
+        // face as edge-on and lets the line pass (the paper's rule: never block a line that
+        // should pass), which is right for a cast but would make a swath of every such edge.
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        let (a, b) = (DVec3::ZERO, DVec3::X);
+        let band = [DVec3::new(0.5, -1.0, -0.5e-6), DVec3::new(0.5, 1.0, 1.0)];
+        for eps in [1e-9, 1e-7, 1e-6, 1e-5, 1e-3] {
+            assert_eq!(
+                classify_silhouette(a, b, &band, &down, eps),
+                EdgeRole::Blocker,
+                "ε {eps}"
+            );
+        }
+        assert_eq!(classify_edge(a, b, &band, &down, 1e-6), EdgeRole::Generator);
+        assert_eq!(classify_edge(a, b, &band, &down, 1e-7), EdgeRole::Blocker);
+        // The true silhouette, the fold, the open sheet's boundary and a face exactly edge-on
+        // stay generators; flat ground and the ridge stay blockers; an edge along the light
+        // makes no swath.
+        let fold = [DVec3::new(0.5, -1.0, 1.0), DVec3::new(0.5, 1.0, 1.0)];
+        let ground = [DVec3::new(0.5, 0.0, 1.0), DVec3::new(0.5, 0.0, -1.0)];
+        let ridge = [DVec3::new(0.5, -1.0, 1.0), DVec3::new(0.5, -1.0, -1.0)];
+        let edge_on = [DVec3::new(0.5, -1.0, 0.0), DVec3::new(0.5, 0.0, 1.0)];
+        for eps in [1e-9, 1e-6, 1e-3] {
+            let role = |opp: &[DVec3]| classify_silhouette(a, b, opp, &down, eps);
+            assert_eq!(role(&fold), EdgeRole::Generator);
+            assert_eq!(role(&ground[..1]), EdgeRole::Generator);
+            assert_eq!(role(&edge_on), EdgeRole::Generator);
+            assert_eq!(role(&ground), EdgeRole::Blocker);
+            assert_eq!(role(&ridge), EdgeRole::Blocker);
+            assert_eq!(
+                classify_silhouette(DVec3::ZERO, DVec3::NEG_Y, &edge_on, &down, eps),
+                EdgeRole::AlongLines
+            );
+        }
     }
 
     #[test]

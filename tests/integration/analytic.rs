@@ -136,11 +136,28 @@ fn blocker_predicates_show_in_the_report() {
         bake.analytic.expect("analytic stats").visibility
     };
     let sphere = stats("fine_sphere.glb");
-    assert!(
-        sphere.multi_faces > 0 && sphere.multi_face_blocks > 0,
-        "{sphere:?}"
-    );
+    assert!(sphere.multi_faces > 0, "{sphere:?}");
     assert!(sphere.degenerate_esls > 0, "{sphere:?}");
+    // The sphere's swaths are its true silhouette, whose lines graze it: nothing to block
+    // there. The spider's legs cross the lines of other parts' swaths: the multi-faces of
+    // their small faces stop those lines.
+    let spider = epsbake::scene::with_ground_plane(
+        epsbake::scene::load(&shared_scene("spider/spider.glb")).expect("load"),
+        3.0,
+    )
+    .expect("ground plane");
+    let opts = BakeOptions {
+        method: Method::Analytic,
+        suns: vec![glam::DVec3::new(0.3, -1.0, 0.2)],
+        scene_lights: false,
+        ..Default::default()
+    };
+    let bake = epsbake::bake(&spider, &opts, &NoProgress).expect("bake");
+    let spider = bake.analytic.expect("analytic stats").visibility;
+    assert!(
+        spider.multi_faces > 0 && spider.multi_face_blocks > 0,
+        "{spider:?}"
+    );
     let cubes = stats("cube_of_cubes_4.glb");
     assert!(cubes.degenerate_esls > 0, "{cubes:?}");
     let quads = stats("coplanar_quads.glb");
