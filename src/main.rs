@@ -30,7 +30,7 @@ enum Command {
         json: bool,
     },
     /// Measure what each ε / subdivision costs and gains against a sampled ground truth.
-    Sweep(SweepArgs),
+    Sweep(Box<SweepArgs>),
     /// Render a (baked) file to PNG, shaded by COLOR_0: see the shadows without an engine.
     Preview(PreviewArgs),
 }
@@ -82,6 +82,10 @@ struct SweepArgs {
         default_value = "0,1,2"
     )]
     subdivide_levels: Vec<u32>,
+    /// Analytic bakes at each of these shading tolerances too (soft lights; one per ε and
+    /// tolerance) [default: the bake's, 0.01].
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    tolerance: Vec<f64>,
     /// Truth: random points on the receivers (drawn once, same for every setting).
     #[arg(long, value_name = "N", default_value_t = 20_000)]
     truth_points: usize,
@@ -100,6 +104,12 @@ struct SweepArgs {
     /// As `bake`.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     sun: Vec<String>,
+    #[arg(long, value_name = "DEG", default_value_t = 0.0)]
+    sun_angle: f64,
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    area_light: Vec<String>,
+    #[arg(long)]
+    emissive_lights: bool,
     #[arg(long)]
     no_scene_lights: bool,
     /// Sampled bakes, area lights: rays per vertex.
@@ -133,6 +143,16 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
             .collect::<Result<Vec<_>, _>>()?,
         scene_lights: !args.no_scene_lights,
         ground_plane: args.ground_plane.unwrap_or(0.0),
+        sun_angle_deg: args.sun_angle,
+        area_lights: args
+            .area_light
+            .iter()
+            .map(|s| {
+                epsbake::scene::emitters::parse_area_light(s)
+                    .map_err(|p| format!("--area-light {s:?}: {p}"))
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+        emissive_lights: args.emissive_lights,
         ..Default::default()
     };
     bake.sampled.samples = args.samples;
@@ -144,6 +164,7 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
         bake,
         epsilon_rel: args.epsilon_rel,
         subdivide_levels: args.subdivide_levels,
+        tolerances: args.tolerance,
         truth: epsbake::sweep::truth::TruthSettings {
             points: args.truth_points,
             rays: args.truth_rays,
@@ -193,6 +214,9 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
             report.truth_rays,
             out.display()
         );
+        if let Some(note) = &report.tolerance_note {
+            eprintln!("{note}");
+        }
     }
     Ok(())
 }
@@ -408,7 +432,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(args) => bake(*args),
         Command::Preview(args) => preview(args),
-        Command::Sweep(args) => sweep(args),
+        Command::Sweep(args) => sweep(*args),
         Command::Info { input, json } => epsbake::info::info(&input, EpsilonSpec::default())
             .map_err(|e| e.to_string())
             .and_then(|report| {

@@ -35,6 +35,10 @@ pub struct SweepOptions {
     pub epsilon_rel: Vec<f64>,
     /// `--subdivide` levels for the sampled baseline.
     pub subdivide_levels: Vec<u32>,
+    /// Shading tolerances (`--tolerance`) for the analytic bake: one bake per (ε, tolerance).
+    /// Empty: `bake.tolerance` only. Scenes without soft lights use the first value only
+    /// (the tolerance changes nothing there).
+    pub tolerances: Vec<f64>,
     pub truth: TruthSettings,
     /// Error-map cells (the receivers subdivided to at most this many triangles); 0: no maps.
     pub map_cells: usize,
@@ -49,6 +53,7 @@ impl Default for SweepOptions {
             bake: BakeOptions::default(),
             epsilon_rel: vec![1e-5, 1e-4, 1e-3],
             subdivide_levels: vec![0, 1, 2],
+            tolerances: Vec::new(),
             truth: TruthSettings {
                 points: 20_000,
                 rays: 256,
@@ -101,8 +106,13 @@ pub struct Table1 {
     pub discontinuity_segments: u64,
     pub faces_split: u64,
     pub refacet_failed: u64,
-    // Multi-faces (the paper's "mface") are not counted: the visibility stage has no
-    // multi-face blocker yet.
+    /// The paper's "mface" (multi-face blockers used): fat rays stopped by a multi-face
+    /// (`VisibilityStats::multi_face_blocks`).
+    pub mface: u64,
+    /// Multi-face structures built by fat rays (`VisibilityStats::multi_faces`).
+    pub multi_faces_built: u64,
+    /// Fat rays stopped by a blocker fan (`VisibilityStats::blocker_fans`).
+    pub blocker_fans: u64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -113,6 +123,8 @@ pub struct SettingResult {
     pub epsilon_rel: f64,
     pub epsilon: f64,
     pub subdivide: u32,
+    /// Analytic: the shading tolerance (`--tolerance`) of this bake; sampled: none.
+    pub tolerance: Option<f64>,
     pub prepare_s: f64,
     pub bake_s: f64,
     /// Analytic: the visibility stage and refacet + shade, inside `bake_s`.
@@ -137,6 +149,11 @@ pub struct SweepReport {
     pub ground_plane: f64,
     pub lights: Vec<String>,
     pub hard_lights_only: bool,
+    /// The shading tolerances the analytic bakes ran at.
+    pub tolerances: Vec<f64>,
+    /// Set when `--tolerance` listed several values but the scene has no soft light, so
+    /// one bake per ε stood for all of them.
+    pub tolerance_note: Option<String>,
     pub receiver_triangles: usize,
     pub occluder_triangles: usize,
     pub scene_diagonal: f64,
@@ -256,14 +273,31 @@ pub fn prepare(input: &Path, opts: &SweepOptions) -> Result<SweepInput, SweepErr
     })
 }
 
-/// The settings of a sweep, in order: analytic per ε, then sampled per level.
-pub fn settings(opts: &SweepOptions) -> Vec<BakeOptions> {
+/// The shading tolerances the analytic bakes run at: `--tolerance`'s list (default: the
+/// bake's tolerance), collapsed to its first value when the scene has no soft light.
+pub fn effective_tolerances(opts: &SweepOptions, soft: bool) -> Vec<f64> {
+    let mut list = if opts.tolerances.is_empty() {
+        vec![opts.bake.tolerance]
+    } else {
+        opts.tolerances.clone()
+    };
+    if !soft {
+        list.truncate(1);
+    }
+    list
+}
+
+/// The settings of a sweep, in order: analytic per ε and tolerance, then sampled per level.
+pub fn settings(opts: &SweepOptions, tolerances: &[f64]) -> Vec<BakeOptions> {
     let mut out = Vec::new();
     for &e in &opts.epsilon_rel {
-        let mut b = opts.bake.clone();
-        b.method = Method::Analytic;
-        b.epsilon = EpsilonSpec::Relative(e);
-        out.push(b);
+        for &t in tolerances {
+            let mut b = opts.bake.clone();
+            b.method = Method::Analytic;
+            b.epsilon = EpsilonSpec::Relative(e);
+            b.tolerance = t;
+            out.push(b);
+        }
     }
     for &k in &opts.subdivide_levels {
         let mut b = opts.bake.clone();
@@ -274,10 +308,17 @@ pub fn settings(opts: &SweepOptions) -> Vec<BakeOptions> {
     out
 }
 
-pub fn label(b: &BakeOptions) -> String {
+/// A setting's label; `with_tolerance`: analytic labels name the tolerance too (when the
+/// sweep runs at another tolerance than the default, or several).
+pub fn label(b: &BakeOptions, with_tolerance: bool) -> String {
+    let tol = if with_tolerance {
+        format!(" tol={:e}", b.tolerance)
+    } else {
+        String::new()
+    };
     match (b.method, b.epsilon) {
-        (Method::Analytic, EpsilonSpec::Relative(r)) => format!("analytic eps={r:e}"),
-        (Method::Analytic, EpsilonSpec::Absolute(a)) => format!("analytic eps={a:e} abs"),
+        (Method::Analytic, EpsilonSpec::Relative(r)) => format!("analytic eps={r:e}{tol}"),
+        (Method::Analytic, EpsilonSpec::Absolute(a)) => format!("analytic eps={a:e} abs{tol}"),
         (Method::Sampled, _) => format!("sampled K={}", b.sampled.subdivide),
     }
 }
@@ -302,6 +343,7 @@ pub fn run_setting(
     input: &SweepInput,
     bake_opts: &BakeOptions,
     opts: &SweepOptions,
+    with_tolerance: bool,
 ) -> Result<(SettingResult, Option<Vec<u8>>), SweepError> {
     let scene = &input.scene;
     let hard_only = input.lights.iter().all(|l| !l.kind.is_area());
@@ -342,7 +384,7 @@ pub fn run_setting(
     }
     let locator = BakedLocator::new(scene, &bake.primitives);
     let error = measure(&input.points, &locator, hard_only);
-    let label = label(bake_opts);
+    let label = label(bake_opts, with_tolerance);
     let map = match &input.grid {
         Some(grid) => Some(error_map_png(scene, grid, &locator, opts.map_size)?),
         None => None,
@@ -361,6 +403,7 @@ pub fn run_setting(
         } else {
             0
         },
+        tolerance: (bake_opts.method == Method::Analytic).then_some(bake.tolerance.shade),
         prepare_s: stage(|s| Some(s.prepare_s)).unwrap_or(0.0),
         bake_s: stage(|s| Some(s.bake_s)).unwrap_or(0.0),
         visibility_s: stage(|s| s.visibility_s),
@@ -379,6 +422,9 @@ pub fn run_setting(
             discontinuity_segments: s.visibility.discontinuity_segments,
             faces_split: s.faces_split,
             refacet_failed: s.faces_refacet_failed,
+            mface: s.visibility.multi_face_blocks,
+            multi_faces_built: s.visibility.multi_faces,
+            blocker_fans: s.visibility.blocker_fans,
         }),
     };
     Ok((result, map))
@@ -483,9 +529,24 @@ pub fn sweep_file(
     let mut results = Vec::new();
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let mut peak_per_setting = true;
-    for b in settings(opts) {
+    let soft = prepared.lights.iter().any(|l| l.kind.is_area());
+    let tolerances = effective_tolerances(opts, soft);
+    let given = if opts.tolerances.is_empty() {
+        1
+    } else {
+        opts.tolerances.len()
+    };
+    let tolerance_note = (tolerances.len() < given).then(|| {
+        format!(
+            "no soft light: --tolerance changes nothing here, so one analytic bake per ε \
+             (tolerance {}) stands for all {given} values",
+            tolerances[0]
+        )
+    });
+    let with_tolerance = tolerances.len() > 1 || tolerances[0] != BakeOptions::default().tolerance;
+    for b in settings(opts, &tolerances) {
         peak_per_setting &= memory::reset_peak();
-        let (r, map) = run_setting(&prepared, &b, opts)?;
+        let (r, map) = run_setting(&prepared, &b, opts, with_tolerance)?;
         if let (Some(name), Some(png)) = (&r.error_map, map) {
             files.push((out_dir.join(name), png));
         }
@@ -507,7 +568,9 @@ pub fn sweep_file(
             .iter()
             .map(|l| format!("{} ({})", l.name, l.kind.name()))
             .collect(),
-        hard_lights_only: prepared.lights.iter().all(|l| !l.kind.is_area()),
+        hard_lights_only: !soft,
+        tolerances,
+        tolerance_note,
         receiver_triangles: tris(&prepared.receivers),
         occluder_triangles: tris(&plan.occluders),
         scene_diagonal: scene.bounds.diagonal(),
@@ -573,6 +636,11 @@ fn check_options(opts: &SweepOptions) -> Result<(), SweepError> {
             crate::reference::subdivide::MAX_LEVEL
         )));
     }
+    if let Some(t) = opts.tolerances.iter().find(|t| !(**t > 0.0 && **t <= 1.0)) {
+        return Err(SweepError::Options(format!(
+            "--tolerance {t}: each value must be in (0, 1] (an error of the baked value)"
+        )));
+    }
     if opts.truth.points == 0 || opts.truth.rays == 0 {
         return Err(SweepError::Options(
             "--truth-points and --truth-rays must be at least 1".into(),
@@ -581,7 +649,7 @@ fn check_options(opts: &SweepOptions) -> Result<(), SweepError> {
     Ok(())
 }
 
-const CSV_HEADER: &str = "label,method,epsilon_rel,epsilon,subdivide,prepare_s,bake_s,visibility_s,refacet_shade_s,total_s,peak_rss_kib,bake_rss_kib,output_triangles,output_vertices,points,mean_abs,p95_abs,max_abs,mean_signed,signed_standard_error,misclassified_area,silhouette_edges,esl,desl,swaths,discontinuity_segments,faces_split,refacet_failed";
+const CSV_HEADER: &str = "label,method,epsilon_rel,epsilon,subdivide,tolerance,prepare_s,bake_s,visibility_s,refacet_shade_s,total_s,peak_rss_kib,bake_rss_kib,output_triangles,output_vertices,points,mean_abs,p95_abs,max_abs,mean_signed,signed_standard_error,misclassified_area,silhouette_edges,esl,desl,swaths,discontinuity_segments,faces_split,refacet_failed,mface,multi_faces_built,blocker_fans";
 
 pub fn csv(report: &SweepReport) -> String {
     let opt = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
@@ -593,12 +661,13 @@ pub fn csv(report: &SweepReport) -> String {
         let e = &r.error;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.label,
             r.method,
             r.epsilon_rel,
             r.epsilon,
             r.subdivide,
+            opt(r.tolerance),
             r.prepare_s,
             r.bake_s,
             opt(r.visibility_s),
@@ -622,6 +691,9 @@ pub fn csv(report: &SweepReport) -> String {
             c(|t| t.discontinuity_segments),
             c(|t| t.faces_split),
             c(|t| t.refacet_failed),
+            c(|t| t.mface),
+            c(|t| t.multi_faces_built),
+            c(|t| t.blocker_fans),
         );
     }
     s
@@ -630,7 +702,7 @@ pub fn csv(report: &SweepReport) -> String {
 /// The terminal table: one line per setting.
 pub fn table_header() -> String {
     format!(
-        "{:<22} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7}",
+        "{:<30} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7}",
         "setting",
         "time s",
         "peak MB",
@@ -642,7 +714,8 @@ pub fn table_header() -> String {
         "miscl.",
         "ESL",
         "dESL",
-        "swaths"
+        "swaths",
+        "mface"
     )
 }
 
@@ -656,7 +729,7 @@ pub fn table_row(r: &SettingResult) -> String {
         }
     };
     format!(
-        "{:<22} {:>8.3} {:>8.1} {:>9} {:>9} {:>9.5} {:>9.5} {:>9.5} {:>8} {:>7} {:>7} {:>7}",
+        "{:<30} {:>8.3} {:>8.1} {:>9} {:>9} {:>9.5} {:>9.5} {:>9.5} {:>8} {:>7} {:>7} {:>7} {:>7}",
         r.label,
         r.total_s,
         r.peak_rss_kib as f64 / 1024.0,
@@ -672,5 +745,6 @@ pub fn table_row(r: &SettingResult) -> String {
         count(t.esl),
         count(t.desl),
         count(t.swaths),
+        count(t.mface),
     )
 }

@@ -52,7 +52,13 @@ pub fn plots(report: &SweepReport, title: &str) -> Result<Vec<(String, Vec<u8>)>
 
 fn short_label(r: &SettingResult) -> String {
     match r.method {
-        "analytic" => format!("ε={:.0e}", r.epsilon_rel),
+        "analytic" => match r.tolerance {
+            // Named when the sweep names tolerances (several, or not the default).
+            Some(t) if r.label.contains(" tol=") => {
+                format!("ε={:.0e} tol={t:.0e}", r.epsilon_rel)
+            }
+            _ => format!("ε={:.0e}", r.epsilon_rel),
+        },
         _ => format!("K={}", r.subdivide),
     }
 }

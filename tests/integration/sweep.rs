@@ -199,12 +199,15 @@ fn measuring_stick_matches_the_closed_form_shadow_of_a_box() {
         "mean {mean} se {se}"
     );
 
-    let settings = sweep::settings(&SweepOptions {
-        epsilon_rel: vec![1e-4],
-        subdivide_levels: vec![],
-        ..opts.clone()
-    });
-    let (result, _) = sweep::run_setting(&prepared, &settings[0], &opts).unwrap();
+    let settings = sweep::settings(
+        &SweepOptions {
+            epsilon_rel: vec![1e-4],
+            subdivide_levels: vec![],
+            ..opts.clone()
+        },
+        &[0.01],
+    );
+    let (result, _) = sweep::run_setting(&prepared, &settings[0], &opts, false).unwrap();
     let e = result.error;
     assert_eq!(e.points, 20_000);
     assert!(
@@ -261,4 +264,141 @@ fn measuring_stick_is_unbiased_for_a_rect_light() {
         mean.abs() <= 4.0 * se,
         "relative bias {mean} vs standard error {se}"
     );
+}
+
+/// `sweep` with `--json`: the report.
+fn sweep_json(input: &str, extra: &[&str]) -> serde_json::Value {
+    let dir = tempdir();
+    let out = dir.path().join("sw");
+    let input = fixture(input);
+    let mut args = vec![
+        "sweep",
+        s(&input),
+        "--out",
+        s(&out),
+        "--subdivide-levels",
+        "0",
+        "--map-cells",
+        "0",
+        "--runs",
+        "1",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let o = epsbake_ok(&args);
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in ["tolerance", "mface", "multi_faces_built", "blocker_fans"] {
+        assert!(header.split(',').any(|c| c == col), "{header}");
+    }
+    report
+}
+
+fn analytic(report: &serde_json::Value) -> Vec<serde_json::Value> {
+    report["settings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["method"] == "analytic")
+        .cloned()
+        .collect()
+}
+
+#[test]
+fn sweep_tolerance_list_bakes_each_tolerance_on_a_rect_light() {
+    let report = sweep_json(
+        "rect_light_over_plane.glb",
+        &[
+            "--epsilon-rel",
+            "1e-4",
+            "--tolerance",
+            "0.1,0.01",
+            "--truth-points",
+            "2000",
+            "--truth-rays",
+            "64",
+        ],
+    );
+    assert!(report["tolerance_note"].is_null(), "{report}");
+    let a = analytic(&report);
+    assert_eq!(a.len(), 2, "two analytic records for one ε");
+    let (loose, tight) = (&a[0], &a[1]);
+    assert_eq!(loose["tolerance"], 0.1);
+    assert_eq!(tight["tolerance"], 0.01);
+    assert_ne!(loose["label"], tight["label"]);
+    assert!(loose["label"].as_str().unwrap().contains("tol="));
+    let tris = |r: &serde_json::Value| r["output_triangles"].as_u64().unwrap();
+    assert!(
+        tris(tight) >= tris(loose),
+        "{} < {}",
+        tris(tight),
+        tris(loose)
+    );
+    let mean = |r: &serde_json::Value| r["error"]["mean_abs"].as_f64().unwrap();
+    let se = loose["error"]["signed_standard_error"].as_f64().unwrap();
+    assert!(
+        mean(tight) <= mean(loose) + 3.0 * se,
+        "tight {} loose {} se {se}",
+        mean(tight),
+        mean(loose)
+    );
+    // The sampled baseline carries no tolerance.
+    let sampled = report["settings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["method"] == "sampled")
+        .unwrap()
+        .clone();
+    assert!(sampled["tolerance"].is_null());
+}
+
+#[test]
+fn sweep_tolerance_list_collapses_without_soft_lights() {
+    let report = sweep_json(
+        "box_on_plane.glb",
+        &[
+            "--epsilon-rel",
+            "1e-4,1e-3",
+            "--tolerance",
+            "0.1,0.01",
+            "--truth-points",
+            "500",
+        ],
+    );
+    let a = analytic(&report);
+    assert_eq!(a.len(), 2, "one analytic record per ε");
+    assert!(a.iter().all(|r| r["tolerance"] == 0.1));
+    assert_eq!(report["tolerances"], serde_json::json!([0.1]));
+    assert!(report["tolerance_note"]
+        .as_str()
+        .is_some_and(|n| n.contains("no soft light")));
+}
+
+#[test]
+fn sweep_default_tolerance_keeps_labels() {
+    let report = sweep_json(
+        "box_on_plane.glb",
+        &["--epsilon-rel", "1e-4", "--truth-points", "300"],
+    );
+    let a = analytic(&report);
+    assert_eq!(a.len(), 1);
+    assert_eq!(a[0]["label"], "analytic eps=1e-4");
+    assert_eq!(a[0]["tolerance"], 0.01);
+    assert!(report["tolerance_note"].is_null());
+}
+
+#[test]
+fn sweep_counts_multi_faces_on_a_fine_sphere() {
+    let report = sweep_json(
+        "fine_sphere.glb",
+        &["--epsilon-rel", "1e-4", "--truth-points", "500"],
+    );
+    let a = analytic(&report);
+    assert_eq!(a.len(), 1);
+    let t = &a[0]["table1"];
+    assert!(t["mface"].as_u64().unwrap() > 0, "{t}");
+    assert!(t["multi_faces_built"].as_u64().is_some(), "{t}");
+    assert!(t["blocker_fans"].as_u64().is_some(), "{t}");
 }
