@@ -76,16 +76,20 @@ fn main() {
          scene (same points for every setting); truth = one shadow ray per point for hard \
          lights. Peak = the process's resident high-water mark during the setting's bake, \
          reset before each setting (it includes the loaded scene and the truth points). \
-         `mface` (the paper's multi-face blockers) is not counted: the visibility stage has \
-         no multi-face blocker yet. Area lights are sampled per vertex by both methods for \
-         now, and emissive meshes are not lights yet (the Cornell box is lit by a sun \
-         through its open front).\n\n",
+         `mface` (the paper's multi-face blockers used) = fat rays stopped by a multi-face \
+         (faces smaller than ε grouped into one blocker); `tol` = the shading tolerance of \
+         soft lights (`--tolerance`), one row per ε and tolerance (hard-light scenes: one, \
+         it changes nothing there). Area lights: the analytic bake is exact per vertex and \
+         refined to the tolerance, the sampled one samples per vertex; Table 2 and the error \
+         maps use the first tolerance listed.\n\n",
     );
 
     // Table 1: per scene and ε.
     md.push_str("## Table 1: the analytic bake per scene and ε\n\n");
-    md.push_str("| scene | polys | ε (rel) | time | visibility | refacet + shade | shadow mesh (tris) | × input | ESL | dESL | swaths | mface | peak | mean error | misclassified |\n");
-    md.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    md.push_str("| scene | polys | ε (rel) | tol | time | visibility | refacet + shade | shadow mesh (tris) | × input | ESL | dESL | swaths | mface | peak | mean error | misclassified |\n");
+    md.push_str(
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
     for (_, title, _, r) in &cases {
         let polys = r["receiver_triangles"]
             .as_u64()
@@ -100,9 +104,10 @@ fn main() {
             let t = &s["table1"];
             let _ = writeln!(
                 md,
-                "| {title} | {} | {:.0e} | {} | {} | {} | {} | {:.2} | {} | {} | {} | — | {:.0} MB | {:.5} | {} |",
+                "| {title} | {} | {:.0e} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} | {} | {:.0} MB | {:.5} | {} |",
                 thousands(polys),
                 f(&s["epsilon_rel"]),
+                s["tolerance"].as_f64().map(|t| format!("{t}")).unwrap_or("—".into()),
                 secs(f(&s["total_s"])),
                 secs(f(&s["visibility_s"])),
                 secs(f(&s["refacet_shade_s"])),
@@ -111,6 +116,7 @@ fn main() {
                 u(&t["esl"]),
                 u(&t["desl"]),
                 u(&t["swaths"]),
+                u(&t["mface"]),
                 f(&s["peak_rss_kib"]) / 1024.0,
                 f(&s["error"]["mean_abs"]),
                 s["error"]["misclassified_area"].as_f64().map(|m| format!("{m:.5}")).unwrap_or("—".into()),
