@@ -1,5 +1,7 @@
 //! `epsbake sweep`, and the measuring stick itself: its truth checked against closed forms.
 
+use std::path::{Path, PathBuf};
+
 use epsbake::geom::{Aabb, DVec3};
 use epsbake::plan::NameGlob;
 use epsbake::sweep::truth::TruthSettings;
@@ -270,7 +272,12 @@ fn measuring_stick_is_unbiased_for_a_rect_light() {
 fn sweep_json(input: &str, extra: &[&str]) -> serde_json::Value {
     let dir = tempdir();
     let out = dir.path().join("sw");
-    let input = fixture(input);
+    // A fixture's name, or a path.
+    let input = if Path::new(input).exists() {
+        PathBuf::from(input)
+    } else {
+        fixture(input)
+    };
     let mut args = vec![
         "sweep",
         s(&input),
@@ -390,15 +397,30 @@ fn sweep_default_tolerance_keeps_labels() {
 }
 
 #[test]
-fn sweep_counts_multi_faces_on_a_fine_sphere() {
+fn sweep_counts_multi_faces() {
+    // The spider's legs cross other parts' swaths: fat rays there are stopped by multi-faces
+    // (the fine sphere's lines only graze it since silhouettes use exact sides).
+    let spider = shared_scene("spider/spider.glb");
     let report = sweep_json(
-        "fine_sphere.glb",
-        &["--epsilon-rel", "1e-4", "--truth-points", "500"],
+        s(&spider),
+        &[
+            "--ground-plane",
+            "--no-scene-lights",
+            "--sun",
+            "0.3,-1,0.2",
+            "--epsilon-rel",
+            "1e-4",
+            "--truth-points",
+            "500",
+        ],
     );
     let a = analytic(&report);
     assert_eq!(a.len(), 1);
     let t = &a[0]["table1"];
     assert!(t["mface"].as_u64().unwrap() > 0, "{t}");
-    assert!(t["multi_faces_built"].as_u64().is_some(), "{t}");
+    assert!(
+        t["multi_faces_built"].as_u64().unwrap() >= t["mface"].as_u64().unwrap(),
+        "{t}"
+    );
     assert!(t["blocker_fans"].as_u64().is_some(), "{t}");
 }
