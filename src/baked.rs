@@ -38,6 +38,26 @@ impl BakedGeometry {
             BakedGeometry::Refaceted { vertices, .. } => vertices.len(),
         }
     }
+
+    /// The output vertices as recipes and the output triangles, given the input primitive's
+    /// triangles (which an unchanged primitive keeps).
+    pub fn mesh<'a>(
+        &'a self,
+        input_triangles: &'a [[u32; 3]],
+    ) -> (std::borrow::Cow<'a, [VertexRecipe]>, &'a [[u32; 3]]) {
+        match self {
+            BakedGeometry::Original { vertex_count } => (
+                (0..*vertex_count as u32)
+                    .map(VertexRecipe::original)
+                    .collect(),
+                input_triangles,
+            ),
+            BakedGeometry::Refaceted {
+                vertices,
+                triangles,
+            } => (vertices.as_slice().into(), triangles),
+        }
+    }
 }
 
 /// One receiving instance's bake.

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::{ReceiverPoint, Sampler};
 use crate::accel::Bvh;
-use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
+use crate::baked::BakedPrimitive;
 use crate::geom::rng::SplitMix64;
 use crate::geom::Tolerance;
 use crate::scene::{Light, Scene};
@@ -49,19 +49,7 @@ pub fn compare(
     let mut total_area = 0.0;
     for b in baked {
         let inst = &scene.instances[b.instance];
-        let recipes: Vec<VertexRecipe>;
-        let (verts, triangles): (&[VertexRecipe], &[[u32; 3]]) = match &b.geometry {
-            BakedGeometry::Original { vertex_count } => {
-                recipes = (0..*vertex_count as u32)
-                    .map(VertexRecipe::original)
-                    .collect();
-                (&recipes, &inst.triangles)
-            }
-            BakedGeometry::Refaceted {
-                vertices,
-                triangles,
-            } => (vertices, triangles),
-        };
+        let (verts, triangles) = b.geometry.mesh(&inst.triangles);
         for t in triangles {
             let p = t.map(|v| super::subdivide::eval(&inst.positions, &verts[v as usize]));
             let area = (p[1] - p[0]).cross(p[2] - p[0]).length() * 0.5;

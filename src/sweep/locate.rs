@@ -4,7 +4,7 @@
 use glam::DVec3;
 
 use crate::accel::Bvh;
-use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
+use crate::baked::BakedPrimitive;
 use crate::reference::subdivide;
 use crate::scene::Scene;
 
@@ -21,19 +21,7 @@ impl BakedLocator {
         let mut triangles = Vec::new();
         for b in baked {
             let inst = &scene.instances[b.instance];
-            let originals: Vec<VertexRecipe>;
-            let (verts, tris): (&[VertexRecipe], &[[u32; 3]]) = match &b.geometry {
-                BakedGeometry::Original { vertex_count } => {
-                    originals = (0..*vertex_count as u32)
-                        .map(VertexRecipe::original)
-                        .collect();
-                    (&originals, &inst.triangles)
-                }
-                BakedGeometry::Refaceted {
-                    vertices,
-                    triangles,
-                } => (vertices, triangles),
-            };
+            let (verts, tris) = b.geometry.mesh(&inst.triangles);
             for t in tris {
                 let p = t.map(|v| subdivide::eval(&inst.positions, &verts[v as usize]));
                 let v = t.map(|v| b.factor[v as usize] as f64);

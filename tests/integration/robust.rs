@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use epsbake::accel::Bvh;
-use epsbake::baked::{BakedGeometry, VertexRecipe};
+use epsbake::baked::BakedGeometry;
 use epsbake::geom::{DVec3, EpsilonSpec};
 use epsbake::reference::subdivide::eval;
 use epsbake::reference::truth::ErrorReport;
@@ -71,19 +71,7 @@ pub(crate) fn output_triangles(
         .iter()
         .map(|b| {
             let inst = &scene.instances[b.instance];
-            let recipes: Vec<VertexRecipe>;
-            let (verts, tris): (&[VertexRecipe], &[[u32; 3]]) = match &b.geometry {
-                BakedGeometry::Original { vertex_count } => {
-                    recipes = (0..*vertex_count as u32)
-                        .map(VertexRecipe::original)
-                        .collect();
-                    (&recipes, &inst.triangles)
-                }
-                BakedGeometry::Refaceted {
-                    vertices,
-                    triangles,
-                } => (vertices, triangles),
-            };
+            let (verts, tris) = b.geometry.mesh(&inst.triangles);
             let out = tris
                 .iter()
                 .map(|t| {
