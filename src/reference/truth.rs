@@ -4,7 +4,7 @@
 use glam::DVec3;
 use serde::Serialize;
 
-use super::{ReceiverPoint, Sampler};
+use super::{Irradiance, ReceiverPoint, Sampler};
 use crate::accel::Bvh;
 use crate::baked::BakedPrimitive;
 use crate::geom::rng::SplitMix64;
@@ -26,6 +26,49 @@ pub struct ErrorReport {
     pub far_points: usize,
     /// Fraction of points (by area) whose baked value is on the wrong side of ½.
     pub misclassified_area: f64,
+}
+
+/// The truth's irradiance from `light` at a point of a surface of unit normal `normal`
+/// whose orientation is not trusted (the measuring stick must not depend on the output's
+/// winding). A hard light is seen from the side facing it; an area light can straddle the
+/// surface's plane, so the side that sees more of it is taken (the inside of a closed body
+/// sees none), as the analytic shading does ([`crate::shade::soft`]).
+pub fn truth_irradiance(
+    sampler: &Sampler,
+    position: DVec3,
+    normal: DVec3,
+    light: &Light,
+    seed: u64,
+) -> (Irradiance, bool) {
+    let point = ReceiverPoint {
+        position,
+        normal,
+        oriented: false,
+    };
+    if !light.kind.is_area() {
+        return sampler.irradiance(&point, light, seed);
+    }
+    let sides = [normal, -normal].map(|n| {
+        let p = ReceiverPoint {
+            normal: n,
+            oriented: true,
+            ..point
+        };
+        sampler.irradiance(&p, light, seed).0
+    });
+    let lit: Vec<_> = sides.iter().filter(|i| i.unoccluded > 0.0).collect();
+    match lit.as_slice() {
+        [] => (Irradiance::NONE, false),
+        [one] => (**one, false),
+        [a, b, ..] => (
+            if b.visibility(false) > a.visibility(false) {
+                **b
+            } else {
+                **a
+            },
+            false,
+        ),
+    }
 }
 
 /// Compares `baked` with the truth at `n` points drawn by area over the baked triangles
@@ -87,39 +130,8 @@ pub fn compare(
         let baked_value = v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
         let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
         let irradiance_at = |q: DVec3| {
-            let point = ReceiverPoint {
-                position: q,
-                normal,
-                oriented: false,
-            };
             let seed = SplitMix64::seed_from(&[seed, k as u64]);
-            if !the_light.kind.is_area() {
-                return sampler.irradiance(&point, the_light, seed);
-            }
-            // An area light can straddle the receiver's plane, and which side of a closed
-            // surface is outside is not known here (the output winding may be inward): take
-            // the side that sees more of the light (the inside of a closed body sees none).
-            let sides = [normal, -normal].map(|n| {
-                let p = ReceiverPoint {
-                    normal: n,
-                    oriented: true,
-                    ..point
-                };
-                sampler.irradiance(&p, the_light, seed).0
-            });
-            let lit: Vec<_> = sides.iter().filter(|i| i.unoccluded > 0.0).collect();
-            match lit.as_slice() {
-                [] => (super::Irradiance::NONE, false),
-                [one] => (**one, false),
-                [a, b, ..] => (
-                    if b.visibility(false) > a.visibility(false) {
-                        **b
-                    } else {
-                        **a
-                    },
-                    false,
-                ),
-            }
+            truth_irradiance(&sampler, q, normal, the_light, seed)
         };
         let at = |q: DVec3| {
             let (irr, away) = irradiance_at(q);

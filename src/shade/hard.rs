@@ -109,6 +109,12 @@ pub fn bake_analytic(
     );
     let (mut discs, mut vstats) =
         visibility::hard_boundaries(&faces, &plan.occluders, lights, tolerance.eps);
+    if lights.iter().any(|l| l.kind.is_area()) {
+        let (events, estats) =
+            visibility::area::area_boundaries(&faces, &plan.occluders, lights, tolerance.eps);
+        discs.extend(events);
+        vstats += estats;
+    }
     if lights.iter().any(|l| !l.kind.is_area()) {
         let (pierced, pstats) = visibility::intersection_boundaries(&faces, tolerance.eps);
         discs.extend(pierced);

@@ -9,7 +9,8 @@ use rayon::prelude::*;
 use crate::accel::Bvh;
 use crate::geom::rng::SplitMix64;
 use crate::geom::Tolerance;
-use crate::reference::{sampler, subdivide, Irradiance, ReceiverPoint, Sampler};
+use crate::reference::truth::truth_irradiance;
+use crate::reference::{sampler, subdivide, Irradiance, Sampler};
 use crate::scene::{Light, Scene};
 
 /// One truth point.
@@ -36,8 +37,8 @@ pub struct TruthSettings {
     pub seed: u64,
 }
 
-/// Samples the combined shadow factor at `position` (normal `normal`, lit from either side
-/// like the truth comparison of `reference::truth`).
+/// Samples the combined shadow factor at `position` (normal `normal`, each light seen from
+/// the side [`truth_irradiance`] takes, as in the truth comparison of `reference::truth`).
 pub fn factor_at(
     sampler: &Sampler,
     lights: &[Light],
@@ -45,18 +46,18 @@ pub fn factor_at(
     normal: DVec3,
     seed: u64,
 ) -> (Vec<Irradiance>, Option<f64>) {
-    let point = ReceiverPoint {
-        position,
-        normal,
-        oriented: false,
-    };
     let (mut occluded, mut unoccluded) = (0.0, 0.0);
     let irradiance: Vec<Irradiance> = lights
         .iter()
         .enumerate()
         .map(|(l, light)| {
-            let (irr, _) =
-                sampler.irradiance(&point, light, SplitMix64::seed_from(&[seed, l as u64]));
+            let (irr, _) = truth_irradiance(
+                sampler,
+                position,
+                normal,
+                light,
+                SplitMix64::seed_from(&[seed, l as u64]),
+            );
             let w = sampler::luminance(light);
             occluded += w * irr.occluded;
             unoccluded += w * irr.unoccluded;
@@ -232,4 +233,76 @@ pub fn draw_grid(
         })
         .collect();
     TruthGrid { cells, corners }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::EpsilonSpec;
+    use crate::scene::{LightKind, LightSource};
+
+    /// The 12 triangles of the cube [−h, h]³, wound outward.
+    fn cube(h: f64) -> Vec<[DVec3; 3]> {
+        let c = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { -h } else { h },
+                if i & 2 == 0 { -h } else { h },
+                if i & 4 == 0 { -h } else { h },
+            )
+        };
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        quads
+            .iter()
+            .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
+            .collect()
+    }
+
+    #[test]
+    fn an_emitter_straddling_a_face_lights_its_outer_side() {
+        // A 1 × 1 light at height 1 whose centre (x = 0.45) lies behind the plane of the
+        // cube's +x face (x = 0.5): the face still sees the part of the light beyond x = 0.5,
+        // unoccluded. Taking the side facing the light's centre would look into the cube.
+        let light = Light {
+            name: "rect".into(),
+            source: LightSource::CommandLine,
+            kind: LightKind::Rect {
+                width: 1.0,
+                height: 1.0,
+            },
+            color: DVec3::ONE,
+            intensity: 1.0,
+            position: DVec3::new(0.45, 1.0, 0.0),
+            direction: DVec3::NEG_Y,
+            x_axis: DVec3::X,
+            y_axis: DVec3::NEG_Z,
+            range: None,
+            polygon: Vec::new(),
+        };
+        let tris = cube(0.5);
+        let bvh = Bvh::build(&tris);
+        let tolerance = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 3.0);
+        let sampler = Sampler {
+            occluders: &bvh,
+            tolerance: &tolerance,
+            area_samples: 256,
+        };
+        for normal in [DVec3::X, DVec3::NEG_X] {
+            let (irr, factor) = factor_at(
+                &sampler,
+                std::slice::from_ref(&light),
+                DVec3::new(0.5, 0.1, 0.2),
+                normal,
+                3,
+            );
+            assert!(irr[0].unoccluded > 0.0);
+            assert_eq!(factor, Some(1.0), "normal {normal}: {irr:?}");
+        }
+    }
 }

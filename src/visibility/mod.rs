@@ -7,6 +7,7 @@
 //! a face's edges are computed once per shared edge (so both faces split that edge at the
 //! same point).
 
+pub mod area;
 pub mod family;
 pub mod fatray;
 pub mod intersect;
@@ -121,6 +122,8 @@ pub struct VisibilityStats {
     pub discontinuity_segments: u64,
     /// Segments where another component's face pierces a receiver.
     pub intersection_segments: u64,
+    /// Emitter corners of area lights whose EV events were traced ([`area`]).
+    pub emitter_corners: u64,
 }
 
 impl AddAssign for VisibilityStats {
@@ -150,6 +153,7 @@ impl AddAssign for VisibilityStats {
         self.touching_faces += o.touching_faces;
         self.discontinuity_segments += o.discontinuity_segments;
         self.intersection_segments += o.intersection_segments;
+        self.emitter_corners += o.emitter_corners;
     }
 }
 
@@ -358,81 +362,102 @@ pub fn hard_boundaries(
         let Some(family) = LineFamily::of(light) else {
             continue;
         };
-        for &i in occluders {
-            let mesh = &faces.prepared.instances[i];
-            let topo = &mesh.topology;
-            let global_of = |f: u32| -> Option<u32> {
-                let key = FaceRef {
-                    instance: i as u32,
-                    face: f,
-                };
-                faces.faces.binary_search(&key).ok().map(|g| g as u32)
-            };
-            let results: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..topo.edges.len())
-                .into_par_iter()
-                .map(|e| {
-                    let mut st = VisibilityStats::default();
-                    let mut out = Vec::new();
-                    let edge = &topo.edges[e];
-                    let (a, b) = (
-                        mesh.weld.positions[edge.v[0] as usize],
-                        mesh.weld.positions[edge.v[1] as usize],
-                    );
-                    if !in_light_cone(light, a, b) {
-                        return (out, st);
-                    }
-                    let incident = topo.faces_of_edge(e as u32);
-                    let mut opposite = Vec::with_capacity(incident.len());
-                    let mut own = Vec::with_capacity(incident.len());
-                    for &f in incident {
-                        let tri = mesh.triangles[f as usize];
-                        if let Some(c) = tri.iter().find(|v| **v != edge.v[0] && **v != edge.v[1]) {
-                            opposite.push(mesh.weld.positions[*c as usize]);
-                        }
-                        own.extend(global_of(f));
-                    }
-                    st.edges_tested += 1;
-                    match classify_silhouette(a, b, &opposite, &family, eps) {
-                        EdgeRole::Generator => {
-                            st.silhouette_edges += 1;
-                            let mut pieces = Vec::new();
-                            swath::trace_swath(
-                                a,
-                                b,
-                                (i as u32, e as u32),
-                                &own,
-                                &family,
-                                faces,
-                                eps,
-                                &mut st,
-                                &mut pieces,
-                            );
-                            for p in pieces {
-                                if faces_away_closed(faces, p.receiver, &family, &p.a) {
-                                    continue;
-                                }
-                                st.discontinuity_segments += 1;
-                                out.push(Discontinuity {
-                                    receiver: p.receiver,
-                                    a: p.a,
-                                    b: p.b,
-                                    light: l as u32,
-                                });
-                            }
-                        }
-                        EdgeRole::AlongLines => st.edges_along_lines += 1,
-                        EdgeRole::Blocker => {}
-                    }
-                    (out, st)
-                })
-                .collect();
-            for (d, s) in results {
-                all.extend(d);
-                stats += s;
-            }
-        }
+        let in_cone = |a: DVec3, b: DVec3| in_light_cone(light, a, b);
+        family_boundaries(
+            faces, occluders, &family, &in_cone, l as u32, eps, &mut all, &mut stats,
+        );
     }
     (all, stats)
+}
+
+/// The boundaries of the lines of `family` (a hard light, or one corner of an area
+/// light's emitter: [`area`]) on every receiver face, tagged `light`, appended in a
+/// deterministic order (occluder instance, edge). Occluder edges for which `casts(a, b)`
+/// is false are skipped (outside a spot's cone, behind an emitter).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn family_boundaries(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    family: &LineFamily,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    light: u32,
+    eps: f64,
+    all: &mut Vec<Discontinuity>,
+    stats: &mut VisibilityStats,
+) {
+    for &i in occluders {
+        let mesh = &faces.prepared.instances[i];
+        let topo = &mesh.topology;
+        let global_of = |f: u32| -> Option<u32> {
+            let key = FaceRef {
+                instance: i as u32,
+                face: f,
+            };
+            faces.faces.binary_search(&key).ok().map(|g| g as u32)
+        };
+        let results: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..topo.edges.len())
+            .into_par_iter()
+            .map(|e| {
+                let mut st = VisibilityStats::default();
+                let mut out = Vec::new();
+                let edge = &topo.edges[e];
+                let (a, b) = (
+                    mesh.weld.positions[edge.v[0] as usize],
+                    mesh.weld.positions[edge.v[1] as usize],
+                );
+                if !casts(a, b) {
+                    return (out, st);
+                }
+                let incident = topo.faces_of_edge(e as u32);
+                let mut opposite = Vec::with_capacity(incident.len());
+                let mut own = Vec::with_capacity(incident.len());
+                for &f in incident {
+                    let tri = mesh.triangles[f as usize];
+                    if let Some(c) = tri.iter().find(|v| **v != edge.v[0] && **v != edge.v[1]) {
+                        opposite.push(mesh.weld.positions[*c as usize]);
+                    }
+                    own.extend(global_of(f));
+                }
+                st.edges_tested += 1;
+                match classify_silhouette(a, b, &opposite, family, eps) {
+                    EdgeRole::Generator => {
+                        st.silhouette_edges += 1;
+                        let mut pieces = Vec::new();
+                        swath::trace_swath(
+                            a,
+                            b,
+                            (i as u32, e as u32),
+                            &own,
+                            family,
+                            faces,
+                            eps,
+                            &mut st,
+                            &mut pieces,
+                        );
+                        for p in pieces {
+                            if faces_away_closed(faces, p.receiver, family, &p.a) {
+                                continue;
+                            }
+                            st.discontinuity_segments += 1;
+                            out.push(Discontinuity {
+                                receiver: p.receiver,
+                                a: p.a,
+                                b: p.b,
+                                light,
+                            });
+                        }
+                    }
+                    EdgeRole::AlongLines => st.edges_along_lines += 1,
+                    EdgeRole::Blocker => {}
+                }
+                (out, st)
+            })
+            .collect();
+        for (d, s) in results {
+            all.extend(d);
+            *stats += s;
+        }
+    }
 }
 
 /// Intersection lines of interpenetrating parts on every receiver face (light tag
