@@ -250,7 +250,7 @@ pub fn trace_swath(
         }
         // A face piercing the edge itself (interpenetrating parts): on one side of the
         // crossing it is beyond the edge, on the other it hides it.
-        if let Some(x) = proper_crossing(seg, &edge_2d) {
+        if let Some(x) = proper_crossing(seg, &edge_2d, eps) {
             if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                 events.push(Event {
                     s,
@@ -277,7 +277,7 @@ pub fn trace_swath(
                 break;
             }
             let (lo, hi) = (i.min(j) as usize, i.max(j) as usize);
-            if let Some(x) = proper_crossing(&segments[lo], &segments[hi]) {
+            if let Some(x) = proper_crossing(&segments[lo], &segments[hi], eps) {
                 if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                     events.push(Event {
                         s,
@@ -619,8 +619,12 @@ impl PlaneSegment {
     }
 }
 
-/// The crossing of two segments' interiors (not at an endpoint), if they properly cross.
-fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment) -> Option<DVec2> {
+/// The crossing of two segments' interiors (not at an endpoint), if they properly cross:
+/// one of them must pass from more than `eps` on one side of the other's line to more than
+/// `eps` on the other side. Segments that stay within ε of each other's lines (a face lying
+/// along a silhouette edge, as a ground under a box resting on it) are in contact, and where
+/// rounding makes their lines cross is not geometry.
+fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment, eps: f64) -> Option<DVec2> {
     if a.s_range[1] < b.s_range[0] || b.s_range[1] < a.s_range[0] {
         return None;
     }
@@ -628,6 +632,14 @@ fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment) -> Option<DVec2> {
     let (q, s) = (b.q[0], b.q[1] - b.q[0]);
     let den = cross(r, s);
     if den == 0.0 {
+        return None;
+    }
+    // Whether `x`'s ends lie beyond ε on both sides of the line through `o` along `dir`.
+    let straddles = |x: &PlaneSegment, o: DVec2, dir: DVec2| {
+        let d = x.q.map(|e| cross(dir, e - o) / dir.length());
+        d[0].min(d[1]) < -eps && d[0].max(d[1]) > eps
+    };
+    if !straddles(a, q, s) && !straddles(b, p, r) {
         return None;
     }
     let t = cross(q - p, s) / den;
@@ -727,4 +739,46 @@ fn plane_segment(
         end: [e0, e1],
         s_range,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seg(p: [f64; 2], q: [f64; 2]) -> PlaneSegment {
+        let (p, q) = (DVec2::from(p), DVec2::from(q));
+        PlaneSegment {
+            face: 0,
+            q: [p, q],
+            end: [
+                TracePoint::Interior(p.extend(0.0)),
+                TracePoint::Interior(q.extend(0.0)),
+            ],
+            s_range: [p.x.min(q.x), p.x.max(q.x)],
+        }
+    }
+
+    /// A segment along a silhouette edge (a ground under a box resting on it): rounding
+    /// tilts it by an ulp, and its line crosses the edge's anywhere; that is contact, at
+    /// every scale, not an intersection event.
+    #[test]
+    fn segments_within_eps_of_each_other_do_not_cross() {
+        for k in [1e-6, 1.0, 1e6] {
+            let eps = 1e-3 * k;
+            let edge = seg([0.0, 0.0], [k, 0.0]);
+            let along = seg([-0.25 * k, -2e-16 * k], [0.75 * k, 2e-16 * k]);
+            assert!(proper_crossing(&along, &edge, eps).is_none(), "scale {k}");
+            assert!(proper_crossing(&edge, &along, eps).is_none(), "scale {k}");
+            // A face really piercing the edge still makes one, at the crossing.
+            let across = seg([0.25 * k, -0.5 * k], [0.75 * k, 0.5 * k]);
+            let x = proper_crossing(&across, &edge, eps).expect("crossing");
+            assert!(
+                (x - DVec2::new(0.5 * k, 0.0)).length() <= 1e-12 * k,
+                "scale {k}"
+            );
+            // One that only stays within ε of the edge's line on one side also does.
+            let grazing = seg([0.25 * k, -0.5e-3 * k], [0.75 * k, 0.5 * k]);
+            assert!(proper_crossing(&grazing, &edge, eps).is_some(), "scale {k}");
+        }
+    }
 }

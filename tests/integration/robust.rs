@@ -804,7 +804,6 @@ fn scaled_and_offset_scenes_have_the_same_topology() {
 }
 
 #[test]
-#[ignore = "issue 6: scaled by 1e-6 or 1e6 (ε alike, sun in f64), box_resting bakes 62 triangles (not 64), cube_of_cubes_4 1020 / 1018 (not 1016)"]
 fn scaled_contact_and_coincident_scenes_have_the_same_topology() {
     let changed = topology_changes(&["box_resting.glb", "cube_of_cubes_4.glb"]);
     assert!(changed.is_empty(), "{changed:#?}");
