@@ -544,16 +544,26 @@ impl Arrangement {
             .unwrap_or((usize::MAX, 0))
     }
 
-    /// The crossing point of (a, b) and (c, d) if they cross properly (exact signs).
+    /// The crossing point of (a, b) and (c, d) if they cross properly (exact signs). Edges
+    /// whose ends all lie within `tol` of the other's line overlap, they do not cross: where
+    /// rounding puts their crossing is arbitrary (it moves with an ulp of the face frame), and
+    /// the overlap is resolved by the ends' incidences instead.
     fn proper_crossing(&self, (a, b): (u32, u32), (c, d): (u32, u32)) -> Option<DVec2> {
         let (p, q, r, s) = (self.pos(a), self.pos(b), self.pos(c), self.pos(d));
         let opposite = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
-        if !opposite(orient2d(p, q, r), orient2d(p, q, s)) {
+        let (or, os) = (orient2d(p, q, r), orient2d(p, q, s));
+        if !opposite(or, os) {
             return None;
         }
         let op = orient2d(r, s, p);
         let oq = orient2d(r, s, q);
         if !opposite(op, oq) {
+            return None;
+        }
+        // orient2d is twice the triangle's area: distance × the base's length.
+        let near = |o: f64, base: f64| o.abs() <= self.tol * base;
+        let (pq, rs) = ((q - p).length(), (s - r).length());
+        if near(or, pq) && near(os, pq) && near(op, rs) && near(oq, rs) {
             return None;
         }
         let t = (op / (op - oq)).clamp(0.0, 1.0);

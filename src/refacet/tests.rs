@@ -358,10 +358,80 @@ fn nearly_parallel_within_tol_share_edges() {
         ],
     };
     let (out, stats) = run(&input, 1e-6);
-    // They also cross properly at x = 0.05: a0-b0 (1), b0-X and X-b1 (1 and 2), b1-a1 (1).
-    assert_eq!(stats.crossings, 1);
-    assert_eq!(out.points.len(), 8);
-    assert_eq!(out.constrained.len(), 6);
+    // Their lines cross at x = 0.05, 1e-9 off: within tol they overlap, so that is no
+    // crossing (rounding would move it anywhere along them). b0 and b1 split the first:
+    // a0-b0 (1), b0-b1 (1 and 2), b1-a1 (1).
+    assert_eq!(stats.crossings, 0);
+    assert_eq!(out.points.len(), 7);
+    assert_eq!(out.constrained.len(), 4);
+}
+
+/// A ground face of `properties::shuffled_triangles_counterexample`: five boundary pieces
+/// along one line (a shadow edge drawn by several swaths), overlapping. Rotating the
+/// corners moves the face frame's origin by an ulp, which made two overlapping pieces cross
+/// properly in exact arithmetic one way and not the other (15 or 13 triangles).
+#[test]
+#[allow(clippy::approx_constant)] // the face frame's exact bits, one ulp off √2
+fn overlapping_collinear_pieces_do_not_depend_on_the_corner_order() {
+    let corners = [
+        v(1.414213562373095, -0.4714045207910317),
+        v(5.551115123125783e-17, 0.9428090415820634),
+        v(-1.414213562373095, -0.4714045207910316),
+    ];
+    let splits: [Vec<f64>; 3] = [
+        vec![0.19205054030226446],
+        vec![0.7626694299506307, 0.9938347194456636],
+        vec![0.006165280554336405, 0.07500000298023224, 0.907380123016229],
+    ];
+    let pieces = |end: f64| {
+        let (a, b) = (
+            v(-1.0872964748193163, -0.3566194760225871),
+            v(-1.202081519587761, -0.4714045207910316),
+        );
+        let (c, d) = (
+            v(-1.1846434728362059, end),
+            v(-0.9725114300508719, -0.24183443125414256),
+        );
+        vec![
+            seg(a, b, 0),
+            seg(a, d, 0),
+            seg(a, c, 0),
+            seg(b, c, 0),
+            seg(
+                v(-1.3967755156215396, -0.4714045207910316),
+                v(-1.4054945389973172, -0.46268549741525394),
+                0,
+            ),
+            seg(d, c, 0),
+            seg(
+                v(-0.9725114300508719, -0.24183443125414267),
+                v(-1.078577451443539, -0.1357684098614757),
+                0,
+            ),
+            seg(
+                v(1.142613083616552, -0.19980404203448865),
+                v(1.1522449900215415, -0.4714045207910315),
+                0,
+            ),
+        ]
+    };
+    let mut sizes = Vec::new();
+    // The two frames' corner orders, each with the one coordinate rounded either way.
+    for rot in [0, 1] {
+        for end in [-0.4539664740394766, -0.4539664740394765] {
+            let mut input = FaceInput {
+                corners,
+                edge_splits: splits.clone(),
+                segments: pieces(end),
+            };
+            input.corners.rotate_left(rot);
+            input.edge_splits.rotate_left(rot);
+            let (out, stats) = run(&input, 1.7152661388297184e-5);
+            assert_eq!(stats.crossings, 0, "rotation {rot}, end {end}");
+            sizes.push(out.triangles.len());
+        }
+    }
+    assert!(sizes.iter().all(|&n| n == 13), "{sizes:?}");
 }
 
 #[test]

@@ -619,11 +619,10 @@ impl PlaneSegment {
     }
 }
 
-/// The crossing of two segments' interiors (not at an endpoint), if they properly cross:
-/// one of them must pass from more than `eps` on one side of the other's line to more than
-/// `eps` on the other side. Segments that stay within ε of each other's lines (a face lying
-/// along a silhouette edge, as a ground under a box resting on it) are in contact, and where
-/// rounding makes their lines cross is not geometry.
+/// The crossing of two segments' interiors (not at an endpoint), if they properly cross.
+/// Segments whose ends all lie within `eps` of the other's line (a face lying along a
+/// silhouette edge, as a ground under a box resting on it) are in contact, not crossing:
+/// where rounding makes their lines cross is not geometry.
 fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment, eps: f64) -> Option<DVec2> {
     if a.s_range[1] < b.s_range[0] || b.s_range[1] < a.s_range[0] {
         return None;
@@ -634,12 +633,11 @@ fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment, eps: f64) -> Option<DVec2
     if den == 0.0 {
         return None;
     }
-    // Whether `x`'s ends lie beyond ε on both sides of the line through `o` along `dir`.
-    let straddles = |x: &PlaneSegment, o: DVec2, dir: DVec2| {
-        let d = x.q.map(|e| cross(dir, e - o) / dir.length());
-        d[0].min(d[1]) < -eps && d[0].max(d[1]) > eps
+    let near_line = |x: &PlaneSegment, o: DVec2, dir: DVec2| {
+        x.q.iter()
+            .all(|&e| cross(dir, e - o).abs() <= eps * dir.length())
     };
-    if !straddles(a, q, s) && !straddles(b, p, r) {
+    if near_line(a, q, s) && near_line(b, p, r) {
         return None;
     }
     let t = cross(q - p, s) / den;
@@ -776,7 +774,7 @@ mod tests {
                 (x - DVec2::new(0.5 * k, 0.0)).length() <= 1e-12 * k,
                 "scale {k}"
             );
-            // One that only stays within ε of the edge's line on one side also does.
+            // So does one ending within ε of the edge's line, beyond it.
             let grazing = seg([0.25 * k, -0.5e-3 * k], [0.75 * k, 0.5 * k]);
             assert!(proper_crossing(&grazing, &edge, eps).is_some(), "scale {k}");
         }

@@ -503,7 +503,6 @@ fn shuffle_counterexample() -> (Vec<BoxDesc>, [DVec3; 2], u64) {
 }
 
 #[test]
-#[ignore = "issue 6: shuffling the triangles changes the ground's output: 144 or 142 triangles under one sun (−0.541, −1, 0)"]
 fn shuffled_triangles_counterexample() {
     let (boxes, suns, seed) = shuffle_counterexample();
     let scene = scene_of(&boxes);
