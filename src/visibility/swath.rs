@@ -159,6 +159,18 @@ pub fn trace_swath(
     stats: &mut VisibilityStats,
     out: &mut Vec<SwathPiece>,
 ) {
+    let (instance, edge_id) = edge;
+    let mut ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
+    // The swath runs from the edge's lexicographically smaller end, so its events cluster
+    // (greedily, by s) and cut alike whichever end has the lower vertex id (soup and
+    // indexed twins number their vertices differently).
+    let lex = |p: DVec3| [p.x, p.y, p.z];
+    let (a, b) = if lex(b) < lex(a) {
+        ends.swap(0, 1);
+        (b, a)
+    } else {
+        (a, b)
+    };
     let Some(frame) = SwathFrame::new(a, b, family) else {
         return;
     };
@@ -204,8 +216,6 @@ pub fn trace_swath(
     // 2. Candidate ESLs along the edge: the lines through its ends, through segment
     // endpoints (native generators: the edge and the endpoint's vertex or edge) and through
     // crossings (intersection lines).
-    let (instance, edge_id) = edge;
-    let ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
     let edge_el = Element::Edge {
         instance,
         edge: edge_id,
@@ -742,6 +752,102 @@ fn plane_segment(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::{prepare_instance, Prepared};
+
+    /// The pieces of the swath of the occluder edge from (0, 1, 0) to (1, 1, 0) under a sun
+    /// straight down, over receivers that put events 0.6 s-tolerances apart along it (so
+    /// greedy clustering from either end cuts at different places); the occluder's vertices
+    /// listed forwards or backwards (which end has the lower id). Piece ends by position.
+    fn pieces_along_the_edge(backwards: bool) -> Vec<[[i64; 3]; 2]> {
+        let eps = 0.01;
+        let mut quad = vec![
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let mut quad_tris = vec![[0, 1, 2], [0, 2, 3]];
+        if backwards {
+            quad.reverse();
+            quad_tris = vec![[3, 2, 1], [3, 1, 0]];
+        }
+        let (mut ground, mut ground_tris) = (Vec::new(), Vec::new());
+        for i in 0..4 {
+            let x = 0.3 + 0.006 * i as f64;
+            let n = ground.len() as u32;
+            ground.extend([
+                DVec3::new(x, 0.0, -0.5),
+                DVec3::new(x, 0.0, 0.5),
+                DVec3::new(x - 0.5, 0.0, 0.0),
+            ]);
+            ground_tris.push([n, n + 1, n + 2]);
+        }
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&quad, &quad_tris, 0.0),
+                prepare_instance(&ground, &ground_tris, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
+        let mesh = &prepared.instances[0];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                let v = mesh.topology.edges[e as usize].v;
+                let p = v.map(|v| mesh.weld.positions[v as usize]);
+                p[0].z == 0.0 && p[1].z == 0.0
+            })
+            .expect("the edge along z = 0");
+        let v = mesh.topology.edges[e as usize].v;
+        let own: Vec<u32> = mesh
+            .topology
+            .faces_of_edge(e)
+            .iter()
+            .filter_map(|&f| {
+                faces
+                    .faces
+                    .binary_search(&FaceRef {
+                        instance: 0,
+                        face: f,
+                    })
+                    .ok()
+            })
+            .map(|g| g as u32)
+            .collect();
+        let family = LineFamily::Parallel {
+            dir: DVec3::new(0.0, -1.0, 0.0),
+        };
+        let (mut stats, mut out) = (VisibilityStats::default(), Vec::new());
+        trace_swath(
+            mesh.weld.positions[v[0] as usize],
+            mesh.weld.positions[v[1] as usize],
+            (0, e),
+            &own,
+            &family,
+            &faces,
+            eps,
+            &mut stats,
+            &mut out,
+        );
+        let key = |p: &TracePoint| p.position().to_array().map(|x| (x * 1e9).round() as i64);
+        let mut ends: Vec<[[i64; 3]; 2]> = out
+            .iter()
+            .map(|p| {
+                let mut e = [key(&p.a), key(&p.b)];
+                e.sort();
+                e
+            })
+            .collect();
+        ends.sort();
+        ends
+    }
+
+    #[test]
+    fn a_swath_does_not_depend_on_which_end_has_the_lower_vertex_id() {
+        let forwards = pieces_along_the_edge(false);
+        assert!(!forwards.is_empty());
+        assert_eq!(forwards, pieces_along_the_edge(true));
+    }
 
     fn seg(p: [f64; 2], q: [f64; 2]) -> PlaneSegment {
         let (p, q) = (DVec2::from(p), DVec2::from(q));
