@@ -430,16 +430,23 @@ pub fn trace_swath(
             let f = seg.face as usize;
             if faces.is_receiver[f] {
                 let end = |s: f64| -> Option<TracePoint> {
-                    // An endpoint of this segment on the ESL: use it exactly.
-                    for e in 0..2 {
-                        let se = if e == 0 {
-                            seg.s_of_end(0, &frame)
-                        } else {
-                            seg.s_of_end(1, &frame)
-                        };
-                        if (se - s).abs() <= s_tol {
-                            return Some(seg.end[e].clone());
-                        }
+                    // An endpoint of this segment on the ESL: use it exactly; of two (a
+                    // segment shorter than the tolerance), the nearer, whatever the face's
+                    // corner order made first (ties: the lexicographically smaller point).
+                    let lex = |p: DVec3| [p.x, p.y, p.z];
+                    let near = (0..2)
+                        .map(|e| ((seg.s_of_end(e, &frame) - s).abs(), e))
+                        .filter(|(d, _)| *d <= s_tol)
+                        .min_by(|x, y| {
+                            x.0.total_cmp(&y.0).then_with(|| {
+                                let (px, py) = (seg.end[x.1].position(), seg.end[y.1].position());
+                                lex(px)
+                                    .partial_cmp(&lex(py))
+                                    .unwrap_or(std::cmp::Ordering::Equal)
+                            })
+                        });
+                    if let Some((_, e)) = near {
+                        return Some(seg.end[e].clone());
                     }
                     let (_, mu) = hit(&frame, seg, s)?;
                     let p0 = seg.end[0].position();

@@ -502,10 +502,54 @@ fn shuffle_counterexample() -> (Vec<BoxDesc>, [DVec3; 2], u64) {
     )
 }
 
+/// Proptest seed 1 at 400 cases: a box's side face is left a swath piece shorter than the
+/// ESL tolerance under the second sun; which of its ends a piece took depended on the
+/// face's corner order (146 vs 148 triangles).
+fn shuffle_counterexample_short_piece() -> (Vec<BoxDesc>, [DVec3; 2], u64) {
+    let b = |x, bottom, z, half, angle| BoxDesc {
+        x,
+        bottom,
+        z,
+        half,
+        angle,
+    };
+    (
+        vec![
+            b(
+                1.9950251882702505,
+                0.3,
+                1.9421659176923178,
+                [0.15, 0.6961355961663566, 0.1589385294433768],
+                0.5832201600415755,
+            ),
+            b(
+                1.980610260318344,
+                1.7055956362438882,
+                1.5271761815132854,
+                [0.6210892080034366, 0.15, 0.9879821043086783],
+                0.0,
+            ),
+        ],
+        [
+            DVec3::new(0.0, -1.0, 0.0),
+            DVec3::new(-0.4598114382193467, -1.0, -0.15027201237608867),
+        ],
+        557674115357544825,
+    )
+}
+
 #[test]
 fn shuffled_triangles_counterexample() {
-    let (boxes, suns, seed) = shuffle_counterexample();
-    let scene = scene_of(&boxes);
+    for (boxes, suns, seed) in [
+        shuffle_counterexample(),
+        shuffle_counterexample_short_piece(),
+    ] {
+        shuffled_triangles_keep_their_output(&boxes, suns, seed);
+    }
+}
+
+fn shuffled_triangles_keep_their_output(boxes: &[BoxDesc], suns: [DVec3; 2], seed: u64) {
+    let scene = scene_of(boxes);
     let shuffled = shuffle(&scene, seed);
     let mut sizes = Vec::new();
     for s in [&scene, &shuffled] {
