@@ -159,6 +159,18 @@ pub fn trace_swath(
     stats: &mut VisibilityStats,
     out: &mut Vec<SwathPiece>,
 ) {
+    let (instance, edge_id) = edge;
+    let mut ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
+    // The swath runs from the edge's lexicographically smaller end, so its events cluster
+    // (greedily, by s) and cut alike whichever end has the lower vertex id (soup and
+    // indexed twins number their vertices differently).
+    let lex = |p: DVec3| [p.x, p.y, p.z];
+    let (a, b) = if lex(b) < lex(a) {
+        ends.swap(0, 1);
+        (b, a)
+    } else {
+        (a, b)
+    };
     let Some(frame) = SwathFrame::new(a, b, family) else {
         return;
     };
@@ -204,8 +216,6 @@ pub fn trace_swath(
     // 2. Candidate ESLs along the edge: the lines through its ends, through segment
     // endpoints (native generators: the edge and the endpoint's vertex or edge) and through
     // crossings (intersection lines).
-    let (instance, edge_id) = edge;
-    let ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
     let edge_el = Element::Edge {
         instance,
         edge: edge_id,
@@ -250,7 +260,7 @@ pub fn trace_swath(
         }
         // A face piercing the edge itself (interpenetrating parts): on one side of the
         // crossing it is beyond the edge, on the other it hides it.
-        if let Some(x) = proper_crossing(seg, &edge_2d) {
+        if let Some(x) = proper_crossing(seg, &edge_2d, eps) {
             if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                 events.push(Event {
                     s,
@@ -277,7 +287,7 @@ pub fn trace_swath(
                 break;
             }
             let (lo, hi) = (i.min(j) as usize, i.max(j) as usize);
-            if let Some(x) = proper_crossing(&segments[lo], &segments[hi]) {
+            if let Some(x) = proper_crossing(&segments[lo], &segments[hi], eps) {
                 if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                     events.push(Event {
                         s,
@@ -420,16 +430,23 @@ pub fn trace_swath(
             let f = seg.face as usize;
             if faces.is_receiver[f] {
                 let end = |s: f64| -> Option<TracePoint> {
-                    // An endpoint of this segment on the ESL: use it exactly.
-                    for e in 0..2 {
-                        let se = if e == 0 {
-                            seg.s_of_end(0, &frame)
-                        } else {
-                            seg.s_of_end(1, &frame)
-                        };
-                        if (se - s).abs() <= s_tol {
-                            return Some(seg.end[e].clone());
-                        }
+                    // An endpoint of this segment on the ESL: use it exactly; of two (a
+                    // segment shorter than the tolerance), the nearer, whatever the face's
+                    // corner order made first (ties: the lexicographically smaller point).
+                    let lex = |p: DVec3| [p.x, p.y, p.z];
+                    let near = (0..2)
+                        .map(|e| ((seg.s_of_end(e, &frame) - s).abs(), e))
+                        .filter(|(d, _)| *d <= s_tol)
+                        .min_by(|x, y| {
+                            x.0.total_cmp(&y.0).then_with(|| {
+                                let (px, py) = (seg.end[x.1].position(), seg.end[y.1].position());
+                                lex(px)
+                                    .partial_cmp(&lex(py))
+                                    .unwrap_or(std::cmp::Ordering::Equal)
+                            })
+                        });
+                    if let Some((_, e)) = near {
+                        return Some(seg.end[e].clone());
                     }
                     let (_, mu) = hit(&frame, seg, s)?;
                     let p0 = seg.end[0].position();
@@ -620,7 +637,10 @@ impl PlaneSegment {
 }
 
 /// The crossing of two segments' interiors (not at an endpoint), if they properly cross.
-fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment) -> Option<DVec2> {
+/// Segments whose ends all lie within `eps` of the other's line (a face lying along a
+/// silhouette edge, as a ground under a box resting on it) are in contact, not crossing:
+/// where rounding makes their lines cross is not geometry.
+fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment, eps: f64) -> Option<DVec2> {
     if a.s_range[1] < b.s_range[0] || b.s_range[1] < a.s_range[0] {
         return None;
     }
@@ -628,6 +648,13 @@ fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment) -> Option<DVec2> {
     let (q, s) = (b.q[0], b.q[1] - b.q[0]);
     let den = cross(r, s);
     if den == 0.0 {
+        return None;
+    }
+    let near_line = |x: &PlaneSegment, o: DVec2, dir: DVec2| {
+        x.q.iter()
+            .all(|&e| cross(dir, e - o).abs() <= eps * dir.length())
+    };
+    if near_line(a, q, s) && near_line(b, p, r) {
         return None;
     }
     let t = cross(q - p, s) / den;
@@ -727,4 +754,142 @@ fn plane_segment(
         end: [e0, e1],
         s_range,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{prepare_instance, Prepared};
+
+    /// The pieces of the swath of the occluder edge from (0, 1, 0) to (1, 1, 0) under a sun
+    /// straight down, over receivers that put events 0.6 s-tolerances apart along it (so
+    /// greedy clustering from either end cuts at different places); the occluder's vertices
+    /// listed forwards or backwards (which end has the lower id). Piece ends by position.
+    fn pieces_along_the_edge(backwards: bool) -> Vec<[[i64; 3]; 2]> {
+        let eps = 0.01;
+        let mut quad = vec![
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let mut quad_tris = vec![[0, 1, 2], [0, 2, 3]];
+        if backwards {
+            quad.reverse();
+            quad_tris = vec![[3, 2, 1], [3, 1, 0]];
+        }
+        let (mut ground, mut ground_tris) = (Vec::new(), Vec::new());
+        for i in 0..4 {
+            let x = 0.3 + 0.006 * i as f64;
+            let n = ground.len() as u32;
+            ground.extend([
+                DVec3::new(x, 0.0, -0.5),
+                DVec3::new(x, 0.0, 0.5),
+                DVec3::new(x - 0.5, 0.0, 0.0),
+            ]);
+            ground_tris.push([n, n + 1, n + 2]);
+        }
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&quad, &quad_tris, 0.0),
+                prepare_instance(&ground, &ground_tris, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
+        let mesh = &prepared.instances[0];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                let v = mesh.topology.edges[e as usize].v;
+                let p = v.map(|v| mesh.weld.positions[v as usize]);
+                p[0].z == 0.0 && p[1].z == 0.0
+            })
+            .expect("the edge along z = 0");
+        let v = mesh.topology.edges[e as usize].v;
+        let own: Vec<u32> = mesh
+            .topology
+            .faces_of_edge(e)
+            .iter()
+            .filter_map(|&f| {
+                faces
+                    .faces
+                    .binary_search(&FaceRef {
+                        instance: 0,
+                        face: f,
+                    })
+                    .ok()
+            })
+            .map(|g| g as u32)
+            .collect();
+        let family = LineFamily::Parallel {
+            dir: DVec3::new(0.0, -1.0, 0.0),
+        };
+        let (mut stats, mut out) = (VisibilityStats::default(), Vec::new());
+        trace_swath(
+            mesh.weld.positions[v[0] as usize],
+            mesh.weld.positions[v[1] as usize],
+            (0, e),
+            &own,
+            &family,
+            &faces,
+            eps,
+            &mut stats,
+            &mut out,
+        );
+        let key = |p: &TracePoint| p.position().to_array().map(|x| (x * 1e9).round() as i64);
+        let mut ends: Vec<[[i64; 3]; 2]> = out
+            .iter()
+            .map(|p| {
+                let mut e = [key(&p.a), key(&p.b)];
+                e.sort();
+                e
+            })
+            .collect();
+        ends.sort();
+        ends
+    }
+
+    #[test]
+    fn a_swath_does_not_depend_on_which_end_has_the_lower_vertex_id() {
+        let forwards = pieces_along_the_edge(false);
+        assert!(!forwards.is_empty());
+        assert_eq!(forwards, pieces_along_the_edge(true));
+    }
+
+    fn seg(p: [f64; 2], q: [f64; 2]) -> PlaneSegment {
+        let (p, q) = (DVec2::from(p), DVec2::from(q));
+        PlaneSegment {
+            face: 0,
+            q: [p, q],
+            end: [
+                TracePoint::Interior(p.extend(0.0)),
+                TracePoint::Interior(q.extend(0.0)),
+            ],
+            s_range: [p.x.min(q.x), p.x.max(q.x)],
+        }
+    }
+
+    /// A segment along a silhouette edge (a ground under a box resting on it): rounding
+    /// tilts it by an ulp, and its line crosses the edge's anywhere; that is contact, at
+    /// every scale, not an intersection event.
+    #[test]
+    fn segments_within_eps_of_each_other_do_not_cross() {
+        for k in [1e-6, 1.0, 1e6] {
+            let eps = 1e-3 * k;
+            let edge = seg([0.0, 0.0], [k, 0.0]);
+            let along = seg([-0.25 * k, -2e-16 * k], [0.75 * k, 2e-16 * k]);
+            assert!(proper_crossing(&along, &edge, eps).is_none(), "scale {k}");
+            assert!(proper_crossing(&edge, &along, eps).is_none(), "scale {k}");
+            // A face really piercing the edge still makes one, at the crossing.
+            let across = seg([0.25 * k, -0.5 * k], [0.75 * k, 0.5 * k]);
+            let x = proper_crossing(&across, &edge, eps).expect("crossing");
+            assert!(
+                (x - DVec2::new(0.5 * k, 0.0)).length() <= 1e-12 * k,
+                "scale {k}"
+            );
+            // So does one ending within ε of the edge's line, beyond it.
+            let grazing = seg([0.25 * k, -0.5e-3 * k], [0.75 * k, 0.5 * k]);
+            assert!(proper_crossing(&grazing, &edge, eps).is_some(), "scale {k}");
+        }
+    }
 }
