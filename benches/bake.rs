@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use epsbake::geom::DVec3;
-use epsbake::{BakeOptions, NoProgress};
+use epsbake::{BakeOptions, Method, NoProgress};
 
 use common::median;
 
@@ -23,6 +23,7 @@ struct Case {
 
 fn sun_options(dir: DVec3, subdivide: u32) -> BakeOptions {
     let mut opts = BakeOptions {
+        method: Method::Sampled,
         suns: vec![dir],
         ..Default::default()
     };
@@ -56,7 +57,10 @@ fn main() {
             path: scenes.join("polyhaven-dandelion_01/dandelion_01.gltf"),
             opts: sun_options(sun, 0),
         });
-        let mut rect = BakeOptions::default();
+        let mut rect = BakeOptions {
+            method: Method::Sampled,
+            ..Default::default()
+        };
         rect.sampled.samples = 64;
         cases.push(Case {
             name: "rect_light_over_plane --samples 64 --subdivide 3",

@@ -95,7 +95,7 @@ pub struct BakeOptions {
 impl Default for BakeOptions {
     fn default() -> Self {
         BakeOptions {
-            method: Method::Sampled,
+            method: Method::Analytic,
             epsilon: EpsilonSpec::default(),
             sampled: SampledOptions {
                 subdivide: 0,

@@ -101,65 +101,21 @@ struct SweepArgs {
     /// Error-map resolution: at most this many cells (0: no error maps).
     #[arg(long, value_name = "N", default_value_t = 40_000)]
     map_cells: usize,
-    /// As `bake`.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    sun: Vec<String>,
-    #[arg(long, value_name = "DEG", default_value_t = 0.0)]
-    sun_angle: f64,
-    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
-    area_light: Vec<String>,
-    #[arg(long)]
-    emissive_lights: bool,
-    #[arg(long)]
-    no_scene_lights: bool,
-    /// Sampled bakes, area lights: rays per vertex.
-    #[arg(long, value_name = "N", default_value_t = 64)]
-    samples: u32,
-    #[arg(long, value_name = "GLOB")]
-    receivers: Option<String>,
-    #[arg(long, value_name = "GLOB")]
-    occluders: Option<String>,
-    #[arg(long)]
-    one_sided: bool,
-    #[arg(long, value_name = "SCALE", num_args = 0..=1, default_missing_value = "3")]
-    ground_plane: Option<f64>,
-    #[arg(long)]
-    include_animated: bool,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Print sweep.json on stdout instead of the table.
     #[arg(long)]
     json: bool,
+    /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
+    /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
 }
 
 fn sweep(args: SweepArgs) -> Result<(), String> {
-    let mut bake = BakeOptions {
-        suns: args
-            .sun
-            .iter()
-            .map(|s| parse_vec3(s))
-            .collect::<Result<Vec<_>, _>>()?,
-        scene_lights: !args.no_scene_lights,
-        ground_plane: args.ground_plane.unwrap_or(0.0),
-        sun_angle_deg: args.sun_angle,
-        area_lights: args
-            .area_light
-            .iter()
-            .map(|s| {
-                epsbake::scene::emitters::parse_area_light(s)
-                    .map_err(|p| format!("--area-light {s:?}: {p}"))
-            })
-            .collect::<Result<Vec<_>, _>>()?,
-        emissive_lights: args.emissive_lights,
-        ..Default::default()
-    };
-    bake.sampled.samples = args.samples;
-    bake.sampled.one_sided = args.one_sided;
-    bake.plan.receivers = args.receivers.as_deref().map(NameGlob::new);
-    bake.plan.occluders = args.occluders.as_deref().map(NameGlob::new);
-    bake.plan.include_animated = args.include_animated;
+    let bake = args.scene.bake_options()?;
     let opts = epsbake::sweep::SweepOptions {
         bake,
         epsilon_rel: args.epsilon_rel,
@@ -192,15 +148,7 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
         };
         epsbake::sweep::sweep_file(&args.input, &out, &opts, &mut each)
     };
-    let report = match args.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| format!("--threads {n}: {e}"))?
-            .install(run),
-        None => run(),
-    }
-    .map_err(|e| e.to_string())?;
+    let report = with_threads(args.threads, run)?.map_err(|e| e.to_string())?;
     if args.json {
         println!(
             "{}",
@@ -252,13 +200,11 @@ enum MethodArg {
     Sampled,
 }
 
+/// The scene a bake sees, shared by `bake` and `sweep`: lights, selection, ground plane,
+/// the sampled bake's area-light rays. `bake_options` is the one place they become
+/// `BakeOptions`.
 #[derive(clap::Args)]
-struct BakeArgs {
-    /// Input .gltf or .glb.
-    input: PathBuf,
-    /// Output .glb, or .gltf (with a sibling .bin).
-    #[arg(short, long)]
-    output: PathBuf,
+struct SceneArgs {
     /// Add a directional light travelling along the world direction X,Y,Z (repeatable).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     sun: Vec<String>,
@@ -272,27 +218,12 @@ struct BakeArgs {
     /// Emissive primitives (emissiveFactor × KHR_materials_emissive_strength) are area lights.
     #[arg(long)]
     emissive_lights: bool,
-    /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
-    #[arg(long, value_name = "T", default_value_t = 0.01)]
-    tolerance: f64,
     /// Ignore the lights in the file.
     #[arg(long)]
     no_scene_lights: bool,
-    /// Bake method.
-    #[arg(long, value_enum, default_value = "sampled")]
-    method: MethodArg,
-    /// Sampled: subdivide each receiving triangle K times (×4 triangles per level).
-    #[arg(long, value_name = "K", default_value_t = 0)]
-    subdivide: u32,
     /// Sampled, area lights: rays per vertex.
     #[arg(long, value_name = "N", default_value_t = 64)]
     samples: u32,
-    /// ε in scene units.
-    #[arg(long, value_name = "E", conflicts_with = "epsilon_rel")]
-    epsilon: Option<f64>,
-    /// ε as a fraction of the scene's bounding-box diagonal [default: 1e-4].
-    #[arg(long, value_name = "R")]
-    epsilon_rel: Option<f64>,
     /// Receiving nodes: a glob over node names (a node matches if it or an ancestor does).
     #[arg(long, value_name = "GLOB")]
     receivers: Option<String>,
@@ -309,6 +240,67 @@ struct BakeArgs {
     /// Bake nodes moved by animations too, at their rest transform.
     #[arg(long)]
     include_animated: bool,
+}
+
+impl SceneArgs {
+    /// These flags as `BakeOptions`; method, ε, subdivision and tolerance keep their defaults
+    /// (`bake` sets them from its own flags, `sweep` per setting).
+    fn bake_options(&self) -> Result<BakeOptions, String> {
+        let suns = self
+            .sun
+            .iter()
+            .map(|s| parse_vec3(s))
+            .collect::<Result<Vec<_>, _>>()?;
+        let area_lights = self
+            .area_light
+            .iter()
+            .map(|s| {
+                epsbake::scene::emitters::parse_area_light(s)
+                    .map_err(|p| format!("--area-light {s:?}: {p}"))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut opts = BakeOptions {
+            suns,
+            scene_lights: !self.no_scene_lights,
+            sun_angle_deg: self.sun_angle,
+            area_lights,
+            emissive_lights: self.emissive_lights,
+            ground_plane: self.ground_plane.unwrap_or(0.0),
+            ..Default::default()
+        };
+        opts.sampled.samples = self.samples;
+        opts.sampled.one_sided = self.one_sided;
+        opts.plan.receivers = self.receivers.as_deref().map(NameGlob::new);
+        opts.plan.occluders = self.occluders.as_deref().map(NameGlob::new);
+        opts.plan.include_animated = self.include_animated;
+        Ok(opts)
+    }
+}
+
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// Input .gltf or .glb.
+    input: PathBuf,
+    /// Output .glb, or .gltf (with a sibling .bin).
+    #[arg(short, long)]
+    output: PathBuf,
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
+    #[arg(long, value_name = "T", default_value_t = 0.01)]
+    tolerance: f64,
+    /// Bake method.
+    #[arg(long, value_enum, default_value = "analytic")]
+    method: MethodArg,
+    /// Sampled: subdivide each receiving triangle K times (×4 triangles per level).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    subdivide: u32,
+    /// ε in scene units.
+    #[arg(long, value_name = "E", conflicts_with = "epsilon_rel")]
+    epsilon: Option<f64>,
+    /// ε as a fraction of the scene's bounding-box diagonal [default: 1e-4].
+    #[arg(long, value_name = "R")]
+    epsilon_rel: Option<f64>,
     /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -318,6 +310,21 @@ struct BakeArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+}
+
+/// Runs `work` on a pool of `threads` workers, or on rayon's global pool (all cores).
+fn with_threads<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T, String> {
+    match threads {
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| format!("--threads {n}: {e}"))?
+            .install(work)),
+        None => Ok(work()),
+    }
 }
 
 fn parse_vec3(s: &str) -> Result<DVec3, String> {
@@ -364,19 +371,14 @@ impl Progress for Bar {
 }
 
 fn bake(args: BakeArgs) -> Result<(), String> {
-    let suns = args
-        .sun
-        .iter()
-        .map(|s| parse_vec3(s))
-        .collect::<Result<Vec<_>, _>>()?;
-    let area_lights = args
-        .area_light
-        .iter()
-        .map(|s| {
-            epsbake::scene::emitters::parse_area_light(s)
-                .map_err(|p| format!("--area-light {s:?}: {p}"))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    // Before analytic became the default, `--subdivide K` alone meant a sampled bake: say so
+    // rather than ignore it.
+    if args.subdivide > 0 && matches!(args.method, MethodArg::Analytic) {
+        return Err(format!(
+            "--subdivide {}: only with --method sampled (the default method, analytic, splits faces along shadow boundaries itself)",
+            args.subdivide
+        ));
+    }
     let epsilon = match (args.epsilon, args.epsilon_rel) {
         (Some(e), _) => EpsilonSpec::Absolute(e),
         (None, Some(r)) => EpsilonSpec::Relative(r),
@@ -388,34 +390,15 @@ fn bake(args: BakeArgs) -> Result<(), String> {
             MethodArg::Sampled => Method::Sampled,
         },
         epsilon,
-        suns,
-        scene_lights: !args.no_scene_lights,
-        sun_angle_deg: args.sun_angle,
-        area_lights,
-        emissive_lights: args.emissive_lights,
         tolerance: args.tolerance,
-        ..Default::default()
+        ..args.scene.bake_options()?
     };
     opts.sampled.subdivide = args.subdivide;
-    opts.sampled.samples = args.samples;
-    opts.sampled.one_sided = args.one_sided;
-    opts.plan.receivers = args.receivers.as_deref().map(NameGlob::new);
-    opts.plan.occluders = args.occluders.as_deref().map(NameGlob::new);
-    opts.plan.include_animated = args.include_animated;
-    opts.ground_plane = args.ground_plane.unwrap_or(0.0);
 
     let visible = !args.quiet && !args.json && std::io::stderr().is_terminal();
     let bar = Bar::new(visible);
     let run = || epsbake::bake_file(&args.input, &args.output, &opts, &bar);
-    let result = match args.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| format!("--threads {n}: {e}"))?
-            .install(run),
-        None => run(),
-    };
-    let report = result.map_err(|e| e.to_string())?;
+    let report = with_threads(args.threads, run)?.map_err(|e| e.to_string())?;
     if args.json {
         println!(
             "{}",

@@ -16,7 +16,7 @@ fn bake_reports_and_json() {
         "0.01",
     ]);
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON report");
-    assert_eq!(report["method"], "sampled");
+    assert_eq!(report["method"], "analytic", "the default method");
     assert_eq!(report["epsilon"], 0.01);
     assert_eq!(report["lights"][0]["kind"], "directional");
     assert_eq!(report["lights"][0]["channel"], "_SHADOWMASK.x");

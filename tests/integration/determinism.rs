@@ -18,11 +18,19 @@ fn bake_bytes(input: &std::path::Path, ext: &str, extra: &[&str]) -> Vec<u8> {
 #[test]
 fn byte_identical_across_runs_and_thread_counts() {
     for (input, extra) in [
-        (fixture("box_on_plane.glb"), vec!["--subdivide", "2"]),
+        (
+            fixture("box_on_plane.glb"),
+            vec!["--method", "sampled", "--subdivide", "2"],
+        ),
         (
             fixture("rect_light_over_plane.glb"),
-            vec!["--samples", "16"],
+            vec!["--method", "sampled", "--samples", "16"],
         ),
+        (
+            shared_scene("kenney-nature/tree_oak.glb"),
+            vec!["--method", "sampled", "--sun", "0.2,-1,0.4"],
+        ),
+        // The default method, analytic.
         (
             shared_scene("kenney-nature/tree_oak.glb"),
             vec!["--sun", "0.2,-1,0.4"],

@@ -27,7 +27,15 @@ fn ground_values(out: &std::path::Path, node: &str) -> Vec<(DVec3, f64)> {
 fn box_over_plane_shadows_exactly_the_vertex_under_it() {
     let dir = tempdir();
     let out = dir.path().join("o.glb");
-    epsbake_ok(&["bake", s(&fixture("box_on_plane.glb")), "-o", s(&out), "-q"]);
+    epsbake_ok(&[
+        "bake",
+        s(&fixture("box_on_plane.glb")),
+        "-o",
+        s(&out),
+        "--method",
+        "sampled",
+        "-q",
+    ]);
     let values = ground_values(&out, "Ground");
     assert!(!values.is_empty());
     for (p, v) in values {
@@ -46,6 +54,8 @@ fn subdivided_ground_follows_the_shadow() {
         s(&fixture("box_on_plane.glb")),
         "-o",
         s(&out),
+        "--method",
+        "sampled",
         "--subdivide",
         "3",
         "--receivers",
@@ -172,6 +182,8 @@ fn rect_light_fixture_has_umbra_under_the_occluder_and_light_at_the_edges() {
         s(&fixture("rect_light_over_plane.glb")),
         "-o",
         s(&out),
+        "--method",
+        "sampled",
         "--samples",
         "256",
         "-q",
@@ -200,6 +212,8 @@ fn keyed_values(file: &str, scale: f64, offset: DVec3) -> Vec<([i64; 3], u32)> {
         s(&fixture(file)),
         "-o",
         s(&out),
+        "--method",
+        "sampled",
         "--subdivide",
         "2",
         "-q",
