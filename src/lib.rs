@@ -216,17 +216,19 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
     let t0 = Instant::now();
     let plan = plan::run(scene, &lights, &opts.plan);
     let prepared = mesh::prepare(scene, tolerance.eps);
-    let bvh = Bvh::build(&plan.occluder_triangles(scene));
-    let prepare_s = t0.elapsed().as_secs_f64();
+    let occluder_bvh = || Bvh::build(&plan.occluder_triangles(scene));
 
-    let t1 = Instant::now();
     if opts.method == Method::Analytic {
+        // The analytic bake builds the occluders' BVH after its visibility stage, which has
+        // one of its own (the two need not be held at once), so it counts in `bake_s`.
+        let prepare_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
         let (primitives, stats) = shade::bake_analytic(
             scene,
             &prepared,
             &plan,
             &lights,
-            &bvh,
+            occluder_bvh,
             &tolerance,
             opts.sampled.samples,
             progress,
@@ -242,6 +244,9 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
             bake_s: t1.elapsed().as_secs_f64(),
         });
     }
+    let bvh = occluder_bvh();
+    let prepare_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
     let geometry: Vec<_> = plan
         .receivers
         .par_iter()

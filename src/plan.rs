@@ -78,7 +78,12 @@ pub struct Plan {
 impl Plan {
     /// The occluders' triangles (world, origin-relative), in plan order: what shadow rays test.
     pub fn occluder_triangles(&self, scene: &Scene) -> Vec<[glam::DVec3; 3]> {
-        let mut tris = Vec::new();
+        let count = self
+            .occluders
+            .iter()
+            .map(|&i| scene.instances[i].triangles.len())
+            .sum();
+        let mut tris = Vec::with_capacity(count);
         for &i in &self.occluders {
             let inst = &scene.instances[i];
             tris.extend(

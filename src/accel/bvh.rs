@@ -391,8 +391,11 @@ impl Bvh {
             };
         }
         let len = refs.len();
-        let tree = build_tree2(refs);
+        let mut tree = build_tree2(refs);
         let wide = collapse(&tree);
+        // The binary nodes are done with: free them before the leaves are laid out, which is
+        // the build's (and so a bake's) memory peak.
+        tree.nodes = Vec::new();
         let radius = tree
             .root_lo
             .iter()

@@ -89,13 +89,19 @@ enum PointKey {
 }
 
 /// Bakes every receiver with the analytic method.
+///
+/// Two BVHs serve it, never at once: the visibility stage's over the welded faces of every
+/// receiver and occluder (`SceneFaces`), dropped when the boundaries are found, then the
+/// shading stage's over the occluders' input triangles (`occluders`, built then: the rays and
+/// soft shadows of the sampled bake see exactly these). Holding both was a tenth of the
+/// bunny's peak memory.
 #[allow(clippy::too_many_arguments)]
 pub fn bake_analytic(
     scene: &Scene,
     prepared: &Prepared,
     plan: &Plan,
     lights: &[Light],
-    occluders: &Bvh,
+    occluders: impl FnOnce() -> Bvh,
     tolerance: &Tolerance,
     area_samples: u32,
     progress: &dyn Progress,
@@ -114,6 +120,7 @@ pub fn bake_analytic(
         discs.extend(pierced);
         vstats += pstats;
     }
+    drop(faces);
     let visibility_s = t0.elapsed().as_secs_f64();
     // Split points closer than this merge (well under ε, so features ε apart stay apart).
     let merge_tol = tolerance.eps * 0.01;
@@ -124,6 +131,7 @@ pub fn bake_analytic(
     }
 
     let t1 = std::time::Instant::now();
+    let occluders = &occluders();
     let total: u64 = plan
         .receivers
         .iter()

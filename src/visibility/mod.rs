@@ -368,11 +368,12 @@ pub fn hard_boundaries(
                 };
                 faces.faces.binary_search(&key).ok().map(|g| g as u32)
             };
-            let results: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..topo.edges.len())
+            // Folded per worker range and concatenated in edge order (integer counters only,
+            // so the result does not depend on the split): a result per edge held until the
+            // end was the bake's memory peak (224 bytes × every edge of the scene).
+            let (found, found_stats) = (0..topo.edges.len())
                 .into_par_iter()
-                .map(|e| {
-                    let mut st = VisibilityStats::default();
-                    let mut out = Vec::new();
+                .fold(no_boundaries, |(mut out, mut st), e| {
                     let edge = &topo.edges[e];
                     let (a, b) = (
                         mesh.weld.positions[edge.v[0] as usize],
@@ -425,14 +426,20 @@ pub fn hard_boundaries(
                     }
                     (out, st)
                 })
-                .collect();
-            for (d, s) in results {
-                all.extend(d);
-                stats += s;
-            }
+                .reduce(no_boundaries, |(mut a, mut sa), (b, sb)| {
+                    a.extend(b);
+                    sa += sb;
+                    (a, sa)
+                });
+            all.extend(found);
+            stats += found_stats;
         }
     }
     (all, stats)
+}
+
+fn no_boundaries() -> (Vec<Discontinuity>, VisibilityStats) {
+    (Vec::new(), VisibilityStats::default())
 }
 
 /// Intersection lines of interpenetrating parts on every receiver face (light tag
