@@ -119,6 +119,9 @@ pub struct VisibilityStats {
     /// Faces touching a swath plane along an edge or at a vertex only (grazing).
     pub touching_faces: u64,
     pub discontinuity_segments: u64,
+    /// Swath pieces joined to the previous piece on the same face (collinear, end to end),
+    /// so that a straight boundary is one segment.
+    pub collinear_pieces_merged: u64,
     /// Segments where another component's face pierces a receiver.
     pub intersection_segments: u64,
 }
@@ -149,6 +152,7 @@ impl AddAssign for VisibilityStats {
         self.coplanar_faces += o.coplanar_faces;
         self.touching_faces += o.touching_faces;
         self.discontinuity_segments += o.discontinuity_segments;
+        self.collinear_pieces_merged += o.collinear_pieces_merged;
         self.intersection_segments += o.intersection_segments;
     }
 }

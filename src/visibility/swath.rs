@@ -375,6 +375,12 @@ pub fn trace_swath(
     // kept in `active` (entered by range start, left once their range ends). Hits are
     // sorted with the segment index as tie-break, so the order they are found in is moot.
     let (mut next, mut active) = (0usize, Vec::<u32>::new());
+    // Per receiver face, its latest piece in `out`: consecutive pieces on one face are
+    // collinear (the swath plane meets the face in one line) and share their end exactly
+    // (both computed from the same segment at the same s), so they are one segment. The cut
+    // between them is an ESL for other faces; on this one it would only be a vertex in the
+    // middle of a straight boundary (two more output triangles each).
+    let mut latest: Vec<(FaceRef, usize)> = Vec::new();
     for pair in lines.windows(2) {
         let (s0, s1) = (pair[0].0, pair[1].0);
         if s1 - s0 <= s_tol {
@@ -437,11 +443,32 @@ pub fn trace_swath(
                     Some(TracePoint::Interior(p0 + (p1 - p0) * mu))
                 };
                 if let (Some(pa), Some(pb)) = (end(s0), end(s1)) {
-                    out.push(SwathPiece {
-                        receiver: faces.faces[f],
-                        a: pa,
-                        b: pb,
-                    });
+                    let receiver = faces.faces[f];
+                    let previous = latest.iter_mut().find(|(r, _)| *r == receiver);
+                    match previous {
+                        Some((_, i))
+                            if matches!(out[*i].b, TracePoint::Interior(_)) && out[*i].b == pa =>
+                        {
+                            out[*i].b = pb;
+                            stats.collinear_pieces_merged += 1;
+                        }
+                        Some((_, i)) => {
+                            *i = out.len();
+                            out.push(SwathPiece {
+                                receiver,
+                                a: pa,
+                                b: pb,
+                            });
+                        }
+                        None => {
+                            latest.push((receiver, out.len()));
+                            out.push(SwathPiece {
+                                receiver,
+                                a: pa,
+                                b: pb,
+                            });
+                        }
+                    }
                     stats.swaths += 1;
                     landed = true;
                 }
