@@ -112,7 +112,7 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         scene_lights: false,
         ..Default::default()
     };
-    let mut times = Vec::new();
+    let (mut times, mut prepare, mut visibility, mut shade) = (vec![], vec![], vec![], vec![]);
     let mut bake: Option<epsbake::Bake> = None;
     for _ in 0..runs {
         // Drop the previous run's result first, so the peak is that of one bake.
@@ -120,6 +120,10 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         let t = Instant::now();
         let b = epsbake::bake(&scene, &opts, &NoProgress).expect("analytic bake");
         times.push(t.elapsed().as_secs_f64());
+        let a = b.analytic.expect("analytic stats");
+        prepare.push(b.prepare_s);
+        visibility.push(a.visibility_s);
+        shade.push(a.refacet_shade_s);
         bake = Some(b);
     }
     let bake = bake.expect("one run");
@@ -170,10 +174,12 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
     }
     serde_json::json!({
         "case": name, "input_triangles": input_tris, "runs": runs,
-        "analytic_time_s": analytic_s, "visibility_s": stats.visibility_s, "refacet_shade_s": stats.refacet_shade_s,
+        "analytic_time_s": analytic_s, "prepare_s": median(prepare), "visibility_s": median(visibility),
+        "refacet_shade_s": median(shade),
         "output_triangles": out_tris, "output_per_input": out_tris as f64 / input_tris as f64,
         "silhouette_edges": stats.visibility.silhouette_edges, "esl": stats.visibility.esls,
         "desl": stats.visibility.degenerate_esls, "swaths": stats.visibility.swaths,
+        "mface": stats.visibility.multi_face_blocks,
         "segments": stats.visibility.discontinuity_segments, "faces_split": stats.faces_split,
         "refacet_failed": stats.faces_refacet_failed,
         "mean_abs_error": err.mean_abs_error, "p95_abs_error": err.p95_abs_error,
@@ -203,8 +209,9 @@ fn main() {
     let exe = std::env::current_exe().expect("own path");
     if !json {
         println!(
-            "{:<26} {:>7} {:>9} {:>8} {:>7} {:>7} {:>9} {:>9} {:>8} {:>6} | sampled at equal error: K, s, tris, err",
-            "scene (median)", "polys", "analytic", "smesh", "ESL", "dESL", "mean err", "misclass", "B/tri", "ratio"
+            "{:<26} {:>7} {:>8} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6} {:>8} {:>7} {:>7} {:>7} {:>7} {:>9} {:>6} | sampled at equal error: K, s, tris, err",
+            "scene (median)", "polys", "analytic", "ESL", "dESL", "swaths", "mface", "segs", "split", "smesh", "prep", "vis", "shade",
+            "peak/tri", "mean err", "ratio"
         );
     }
     for i in 0..all.len() {
@@ -226,20 +233,26 @@ fn main() {
         let ratio =
             last["time_s"].as_f64().unwrap_or(0.0) / v["analytic_time_s"].as_f64().unwrap_or(1.0);
         println!(
-            "{:<26} {:>7} {:>8.3}s {:>8} {:>7} {:>7} {:>9.5} {:>9.5} {:>8.0} {:>6.2} | K={} {:.3}s {} {:.5}",
+            "{:<26} {:>7} {:>7.3}s {:>6} {:>6} {:>6} {:>7} {:>6} {:>6} {:>8} {:>6.3}s {:>6.3}s {:>6.3}s {:>6.2}KB {:>9.5} {:>6.2} | K={} {:.3}s {} {:.5}",
             v["case"].as_str().unwrap_or(""),
-            v["input_triangles"],
+            v["input_triangles"].as_u64().unwrap_or(0),
             v["analytic_time_s"].as_f64().unwrap_or(0.0),
-            v["output_triangles"],
-            v["esl"],
-            v["desl"],
+            v["esl"].as_u64().unwrap_or(0),
+            v["desl"].as_u64().unwrap_or(0),
+            v["swaths"].as_u64().unwrap_or(0),
+            v["mface"].as_u64().unwrap_or(0),
+            v["segments"].as_u64().unwrap_or(0),
+            v["faces_split"].as_u64().unwrap_or(0),
+            v["output_triangles"].as_u64().unwrap_or(0),
+            v["prepare_s"].as_f64().unwrap_or(0.0),
+            v["visibility_s"].as_f64().unwrap_or(0.0),
+            v["refacet_shade_s"].as_f64().unwrap_or(0.0),
+            v["peak_bytes_per_input_triangle"].as_f64().unwrap_or(0.0) / 1024.0,
             v["mean_abs_error"].as_f64().unwrap_or(0.0),
-            v["misclassified_area"].as_f64().unwrap_or(0.0),
-            v["peak_bytes_per_input_triangle"].as_f64().unwrap_or(0.0),
             ratio,
             last["subdivide"],
             last["time_s"].as_f64().unwrap_or(0.0),
-            last["output_triangles"],
+            last["output_triangles"].as_u64().unwrap_or(0),
             last["mean_abs_error"].as_f64().unwrap_or(0.0),
         );
     }

@@ -548,3 +548,72 @@ fn misclassified_counterexample() {
     let r = truth(&scene, &bake, 0, 3000);
     assert_eq!(r.misclassified_far, 0, "{r:?}");
 }
+
+/// The paper's coplanar-edge case (section 4.3, the 2-D line set): a sun with no x
+/// component, so the plane x = 1 holds the light's lines, and two boxes whose +x faces both
+/// lie in it. Every edge of those faces is in one swath plane, and the faces themselves are
+/// edge-on: the swath of each box's silhouette edges meets the other box only in that plane
+/// (coplanar or touching faces, which graze the lines and block nothing), so the two
+/// shadows on the ground share one straight boundary along x = 1 that runs from the upper
+/// box's shadow into the lower one's, lit beyond it, dark before it, at every z.
+#[test]
+fn coplanar_edges_in_one_swath_plane_share_one_boundary() {
+    let boxes = [
+        // x ∈ [−1, 1], y ∈ [1.5, 2.5], z ∈ [−0.5, 0.5]: shadow z ∈ [−0.05, 1.25].
+        BoxDesc {
+            x: 0.0,
+            bottom: 1.5,
+            z: 0.0,
+            half: [1.0, 0.5, 0.5],
+            angle: 0.0,
+        },
+        // x ∈ [0, 1], y ∈ [0.3, 0.8], z ∈ [1.1, 1.9]: shadow z ∈ [1.19, 2.14].
+        BoxDesc {
+            x: 0.5,
+            bottom: 0.3,
+            z: 1.5,
+            half: [0.5, 0.25, 0.4],
+            angle: 0.0,
+        },
+    ];
+    let sun = DVec3::new(0.0, -1.0, 0.3);
+    let scene = scene_of(&boxes);
+    let bake = analytic(&scene, &opts(&[sun]));
+    assert_values_in_range(&bake);
+    assert_crack_free(&scene, &bake, "coplanar edges", true);
+    let stats = bake.analytic.unwrap();
+    assert_eq!(stats.faces_refacet_failed, 0);
+    assert!(
+        stats.visibility.coplanar_faces > 0,
+        "the +x faces lie in the swath plane x = 1: {:?}",
+        stats.visibility
+    );
+    let r = truth(&scene, &bake, 0, 20_000);
+    assert_eq!(r.misclassified_far, 0, "{r:?}");
+
+    let ground = scene
+        .instances
+        .iter()
+        .position(|i| i.node_name == "Ground")
+        .unwrap();
+    let y = scene.instances[ground]
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    // World x, z; the ground's origin-relative height.
+    let at = |x: f64, z: f64| {
+        let p = DVec3::new(x - scene.origin.x, y, z - scene.origin.z);
+        crate::robust::value_at(&scene, &bake, ground, 0, p).expect("on the ground")
+    };
+    let off = 4.0 * bake.tolerance.eps;
+    // Along the shared boundary: the upper box's shadow, the overlap, the lower box's.
+    for z in [0.0, 0.6, 1.2, 1.22, 1.24, 1.6, 2.1] {
+        assert!(at(1.0 - off, z) < 1e-9, "shadow at x = 1 − 4ε, z = {z}");
+        assert!(at(1.0 + off, z) > 1.0 - 1e-9, "lit at x = 1 + 4ε, z = {z}");
+    }
+    // Beyond both shadows along the line: lit on both sides.
+    for z in [-0.3, 2.4] {
+        assert!(at(1.0 - off, z) > 1.0 - 1e-9, "lit at z = {z}");
+    }
+}
