@@ -578,7 +578,7 @@ fn soup_twins_cast_the_same_shadows() {
 }
 
 #[test]
-#[ignore = "issue 6: spider + ground, sun (0.3, −1, 0.2): 3,672 output triangles indexed, 3,676 as soup (same silhouettes, swaths and segment count; the casts differ: degenerate ESLs 178 vs 180, blocker fans 6 vs 7)"]
+#[ignore = "issue 6: spider + ground, sun (0.3, −1, 0.2): 3,462 output triangles indexed, 3,466 as soup (3,672 / 3,676 before collinear swath pieces were joined; same silhouettes, swaths and segment count; the casts differ: degenerate ESLs 178 vs 180, blocker fans 6 vs 7)"]
 fn spider_soup_twin_has_the_same_triangles() {
     let (ta, tb) = soup_twin_triangles("spider.glb", &spider_with_ground());
     assert_eq!(ta, tb, "spider.glb: output triangles indexed and as soup");
@@ -804,7 +804,6 @@ fn scaled_and_offset_scenes_have_the_same_topology() {
 }
 
 #[test]
-#[ignore = "issue 6: scaled by 1e-6 or 1e6 (ε alike, sun in f64), box_resting bakes 62 triangles (not 64), cube_of_cubes_4 1020 / 1018 (not 1016)"]
 fn scaled_contact_and_coincident_scenes_have_the_same_topology() {
     let changed = topology_changes(&["box_resting.glb", "cube_of_cubes_4.glb"]);
     assert!(changed.is_empty(), "{changed:#?}");
