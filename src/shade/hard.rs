@@ -92,9 +92,9 @@ enum PointKey {
 ///
 /// Two BVHs serve it, never at once: the visibility stage's over the welded faces of every
 /// receiver and occluder (`SceneFaces`), dropped when the boundaries are found, then the
-/// shading stage's over the occluders' input triangles (`occluders`, built then: the rays and
-/// soft shadows of the sampled bake see exactly these). Holding both was a tenth of the
-/// bunny's peak memory.
+/// shading stage's over the occluders' input triangles (`occluders`, built only then; its
+/// rays and soft shadows see the same triangles as the sampled bake's). Holding both was a
+/// tenth of the bunny's peak memory.
 #[allow(clippy::too_many_arguments)]
 pub fn bake_analytic(
     scene: &Scene,
