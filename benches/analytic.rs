@@ -114,7 +114,11 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
     };
     let (mut times, mut prepare, mut visibility, mut shade) = (vec![], vec![], vec![], vec![]);
     let mut bake: Option<epsbake::Bake> = None;
-    for _ in 0..runs {
+    // The peak of one bake, as the CLI's process sees it: after the first run. Later runs in
+    // the same process add what the allocator kept of the earlier ones (its per-thread
+    // arenas): 0.83–0.88 KB per triangle on the bunny against 0.67 for one bake (2026-12-14).
+    let mut first_peak = 0;
+    for run in 0..runs {
         // Drop the previous run's result first, so the peak is that of one bake.
         drop(bake.take());
         let t = Instant::now();
@@ -125,6 +129,9 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         visibility.push(a.visibility_s);
         shade.push(a.refacet_shade_s);
         bake = Some(b);
+        if run == 0 {
+            first_peak = peak_rss_kib();
+        }
     }
     let bake = bake.expect("one run");
     let analytic_s = median(times);
@@ -184,9 +191,10 @@ fn run_case(name: &str, path: &Path, ground: bool, runs: usize, quick: bool) -> 
         "refacet_failed": stats.faces_refacet_failed,
         "mean_abs_error": err.mean_abs_error, "p95_abs_error": err.p95_abs_error,
         "misclassified_area": err.misclassified_area, "misclassified_far": err.misclassified_far,
-        "far_points": err.far_points, "peak_rss_kib": peak,
+        "far_points": err.far_points, "peak_rss_kib": first_peak, "peak_rss_kib_all_runs": peak,
         "mean_abs_error_per_receiver": per_receiver,
-        "peak_bytes_per_input_triangle": peak as f64 * 1024.0 / input_tris as f64,
+        "peak_bytes_per_input_triangle": first_peak as f64 * 1024.0 / input_tris as f64,
+        "peak_bytes_per_input_triangle_all_runs": peak as f64 * 1024.0 / input_tris as f64,
         "sampled": sampled,
     })
 }
