@@ -120,6 +120,9 @@ pub struct VisibilityStats {
     /// Faces touching a swath plane along an edge or at a vertex only (grazing).
     pub touching_faces: u64,
     pub discontinuity_segments: u64,
+    /// Swath pieces joined to the previous piece on the same face (collinear, end to end),
+    /// so that a straight boundary is one segment.
+    pub collinear_pieces_merged: u64,
     /// Segments where another component's face pierces a receiver.
     pub intersection_segments: u64,
     /// Emitter corners of area lights whose EV events were traced ([`area`]).
@@ -152,6 +155,7 @@ impl AddAssign for VisibilityStats {
         self.coplanar_faces += o.coplanar_faces;
         self.touching_faces += o.touching_faces;
         self.discontinuity_segments += o.discontinuity_segments;
+        self.collinear_pieces_merged += o.collinear_pieces_merged;
         self.intersection_segments += o.intersection_segments;
         self.emitter_corners += o.emitter_corners;
     }
@@ -395,11 +399,12 @@ pub(crate) fn family_boundaries(
             };
             faces.faces.binary_search(&key).ok().map(|g| g as u32)
         };
-        let results: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..topo.edges.len())
+        // Folded per worker range and concatenated in edge order (integer counters only,
+        // so the result does not depend on the split): a result per edge held until the
+        // end was the bake's memory peak (224 bytes × every edge of the scene).
+        let (found, found_stats) = (0..topo.edges.len())
             .into_par_iter()
-            .map(|e| {
-                let mut st = VisibilityStats::default();
-                let mut out = Vec::new();
+            .fold(no_boundaries, |(mut out, mut st), e| {
                 let edge = &topo.edges[e];
                 let (a, b) = (
                     mesh.weld.positions[edge.v[0] as usize],
@@ -452,12 +457,18 @@ pub(crate) fn family_boundaries(
                 }
                 (out, st)
             })
-            .collect();
-        for (d, s) in results {
-            all.extend(d);
-            *stats += s;
-        }
+            .reduce(no_boundaries, |(mut a, mut sa), (b, sb)| {
+                a.extend(b);
+                sa += sb;
+                (a, sa)
+            });
+        all.extend(found);
+        *stats += found_stats;
     }
+}
+
+fn no_boundaries() -> (Vec<Discontinuity>, VisibilityStats) {
+    (Vec::new(), VisibilityStats::default())
 }
 
 /// Intersection lines of interpenetrating parts on every receiver face (light tag
