@@ -72,13 +72,15 @@ pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint
         else {
             continue;
         };
-        // Piercing only: every corner clearly off the other plane, on both sides.
-        let crosses = |d: &[f64; 3]| {
-            d.iter().all(|x| x.abs() > eps)
-                && d.iter().any(|x| *x > 0.0)
-                && d.iter().any(|x| *x < 0.0)
-        };
-        if !crosses(&dr) || !crosses(&df) {
+        // Piercing only: the receiver's corners clearly off the other plane (beyond ε), on
+        // both sides, so the line is placed robustly on it. The other face need only cross
+        // the receiver's plane strictly, with some corner beyond ε (not in contact): its edge
+        // may graze that plane within ε, as where a box's corner edge runs within ε of the
+        // receiver and the receiver enters the box through the face beside that edge.
+        let sides = |d: &[f64; 3]| d.iter().any(|x| *x > 0.0) && d.iter().any(|x| *x < 0.0);
+        let clearly_crosses = |d: &[f64; 3]| d.iter().all(|x| x.abs() > eps) && sides(d);
+        let crosses = |d: &[f64; 3]| d.iter().any(|x| x.abs() > eps) && sides(d);
+        if !clearly_crosses(&dr) || !crosses(&df) {
             continue;
         }
         let nr = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
@@ -118,4 +120,49 @@ pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint
         out.push((point(lo.0, lo.1), point(hi.0, hi.1)));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::topology::tests::cube;
+    use crate::mesh::{prepare_instance, Prepared};
+
+    const EPS: f64 = 0.01;
+
+    /// A unit box at the origin and a vertical quad (own instance) whose plane passes
+    /// 0.3ε from the box's corner edge x = z = 0: it enters the box through the −z face
+    /// 0.35ε beside that edge, and the box's −z face crosses the quad's plane only by
+    /// 0.3ε on one side (the edge grazes it).
+    #[test]
+    fn a_face_entering_a_box_beside_its_corner_edge_is_pierced() {
+        let angle = std::f64::consts::FRAC_PI_3;
+        let dir = DVec3::new(angle.cos(), 0.0, angle.sin());
+        let s = 0.3 * EPS / angle.sin(); // where the quad's plane crosses z = 0
+        let at = |t: f64, y: f64| DVec3::new(s, y, 0.0) + dir * t;
+        let quad = [at(-0.5, 0.2), at(1.0, 0.2), at(1.0, 0.8), at(-0.5, 0.8)];
+        let (bp, bt) = cube(DVec3::ZERO, 1.0);
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&bp, &bt, 0.0),
+                prepare_instance(&quad, &[[0, 1, 2], [0, 2, 3]], 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let mut covered = 0.0;
+        for g in 0..faces.faces.len() as u32 {
+            if faces.faces[g as usize].instance != 1 {
+                continue;
+            }
+            for (a, b) in pierced_segments(&faces, g, EPS) {
+                // On the line where the quad crosses the box's −z face.
+                for p in [a.position(), b.position()] {
+                    assert!((p.x - s).abs() < 1e-9 && p.z.abs() < 1e-9, "{p}");
+                }
+                covered += (a.position() - b.position()).length();
+            }
+        }
+        assert!((covered - 0.6).abs() < 1e-9, "covered {covered}");
+    }
 }

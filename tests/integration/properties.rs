@@ -524,7 +524,6 @@ fn shuffled_triangles_counterexample() {
 }
 
 #[test]
-#[ignore = "issue 6: two interpenetrating low boxes under a sun (0.0137, −1, 0.569): 2 of 2,998 far points misclassified (proptest seed 12)"]
 fn misclassified_counterexample() {
     let boxes = [
         BoxDesc {
