@@ -8,6 +8,7 @@
 
 use std::collections::BTreeMap;
 
+use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -16,11 +17,11 @@ use crate::baked::{BakedGeometry, BakedPrimitive, VertexRecipe};
 use crate::geom::rng::SplitMix64;
 use crate::geom::Tolerance;
 use crate::mesh::weld::{fast_map, FastMap};
-use crate::mesh::Prepared;
+use crate::mesh::{InstanceMesh, Prepared};
 use crate::plan::Plan;
 use crate::refacet::{self, FaceFrame, FaceInput, RefacetStats, Segment2};
 use crate::reference::{sampler, Irradiance, ReceiverPoint, Sampler};
-use crate::scene::{Light, Scene};
+use crate::scene::{Instance, Light, Scene};
 use crate::visibility::{self, Discontinuity, FaceRef, SceneFaces, TracePoint, VisibilityStats};
 use crate::Progress;
 
@@ -274,7 +275,7 @@ fn bake_instance(
                 }
                 triangles.push(ids);
                 if refining {
-                    tri_faces.push((mesh.face_normals[f], mesh.closed[f]));
+                    tri_faces.push(receiving_side(instance, mesh, f));
                 }
             }
         }
@@ -285,11 +286,11 @@ fn bake_instance(
     // at the vertex (in parallel; seeded by vertex id, so independent of the thread count).
     let n = recipes.len();
     let vertex_shade = |v: usize, vals: &mut [f32], mut irrs: Option<&mut [(f64, f64)]>| -> f32 {
-        let f = vertex_face[v] as usize;
+        let (normal, oriented) = receiving_side(instance, mesh, vertex_face[v] as usize);
         let p = ReceiverPoint {
             position: crate::reference::subdivide::eval(&instance.positions, &recipes[v]),
-            normal: mesh.face_normals[f],
-            oriented: mesh.closed[f],
+            normal,
+            oriented,
         };
         let set = vertex_values[v] as usize;
         let tri_values = &value_sets[set * n_lights..(set + 1) * n_lights];
@@ -419,6 +420,20 @@ fn bake_instance(
     )
 }
 
+/// The side face `f` receives light on: its welded normal, and whether its closed component
+/// fixes that side. A face collapsed by the weld (a sliver narrower than ε) has no welded
+/// normal, and a point with none sees no light (it would be baked lit, "nothing to shadow",
+/// even in shadow): its own input triangle's normal decides, either side, as on an open
+/// sheet (no welded topology says which side is out).
+fn receiving_side(instance: &Instance, mesh: &InstanceMesh, f: usize) -> (DVec3, bool) {
+    let welded = mesh.face_normals[f];
+    if welded != DVec3::ZERO {
+        return (welded, mesh.closed[f]);
+    }
+    let [a, b, c] = instance.triangles[f].map(|v| instance.positions[v as usize]);
+    ((b - a).cross(c - a).normalize_or_zero(), false)
+}
+
 /// Splits face `f` of instance `index` along its boundaries (if any) and decides each
 /// piece's hard-light values at its centroid.
 #[allow(clippy::too_many_arguments)]
@@ -439,8 +454,7 @@ fn face_pieces(
     let orig = instance.triangles[f];
     let welded = mesh.triangles[f];
     let tri = mesh.face_positions(f);
-    let normal = mesh.face_normals[f];
-    let oriented = mesh.closed[f];
+    let (normal, oriented) = receiving_side(instance, mesh, f);
     let key = FaceRef {
         instance: index as u32,
         face: f as u32,
@@ -624,4 +638,53 @@ fn face_pieces(
     }
     res.triangles = local;
     res
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::prepare_instance;
+
+    fn instance(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Instance {
+        Instance {
+            node: 0,
+            node_name: String::new(),
+            node_path: Vec::new(),
+            mesh: 0,
+            mesh_name: String::new(),
+            primitive: 0,
+            world: glam::DMat4::IDENTITY,
+            positions,
+            triangles,
+            material: None,
+            emission: DVec3::ZERO,
+            double_sided: false,
+            skinned: false,
+            morphed: false,
+        }
+    }
+
+    /// A strip 10 long: a quad 1 wide, then a sliver 0.1 wide that a weld at 0.2 collapses
+    /// (2CylinderEngine's face 313: baked lit in shadow, as a point with no normal sees no
+    /// light).
+    #[test]
+    fn a_face_collapsed_by_the_weld_receives_on_its_input_normal() {
+        let at = |x: f64, y: f64| DVec3::new(x, y, 0.0);
+        let positions = vec![at(0.0, 0.0), at(1.0, 0.0), at(1.0, 10.0), at(0.0, 10.0)]
+            .into_iter()
+            .chain([at(1.1, 0.0), at(1.1, 10.0)])
+            .collect();
+        let triangles = vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]];
+        let inst = instance(positions, triangles);
+        let mesh = prepare_instance(&inst.positions, &inst.triangles, 0.2);
+        assert_eq!(mesh.face_normals[2], DVec3::ZERO, "the sliver collapses");
+        let (normal, oriented) = receiving_side(&inst, &mesh, 2);
+        assert!((normal - DVec3::Z).length() < 1e-12, "{normal}");
+        assert!(!oriented);
+        assert_eq!(
+            receiving_side(&inst, &mesh, 0),
+            (mesh.face_normals[0], false)
+        );
+        assert!((mesh.face_normals[0] - DVec3::Z).length() < 1e-12);
+    }
 }

@@ -702,8 +702,8 @@ fn cad_parts() -> (Scene, BakeOptions) {
 fn cad_soup_parts_with_zero_area_faces() {
     // Completes, no refacet failure, values in range, crack-free (no new welded boundary:
     // faces collapsed by the weld and zero-area faces are split where their neighbours
-    // are), and the mean error against the truth within the README's target (0.002). What
-    // still fails (one far point) is asserted by the ignored test below.
+    // are), and the mean error against the truth within the README's target (0.002). The
+    // test below asserts no far point wrong.
     let (scene, opts) = cad_parts();
     let t = Instant::now();
     let bake = analytic(&scene, &opts);
@@ -721,7 +721,6 @@ fn cad_soup_parts_with_zero_area_faces() {
 }
 
 #[test]
-#[ignore = "issue 6: 1 of 19,898 far points misclassified on 2CylinderEngine parts (the T-junctions are fixed: asserted above)"]
 fn cad_soup_parts_are_crack_free_and_exact() {
     let (scene, opts) = cad_parts();
     check_scene_with(
