@@ -415,7 +415,14 @@ pub fn trace_swath(
         }
         hits.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let mut landed = false;
-        for (_, k) in hits {
+        // The first occluder stops the lines, but faces within ε beyond it are touched, not
+        // hidden (the same surface: a double-sided sheet's coincident twin, a face in
+        // contact): they receive the piece too.
+        let mut stop_at: Option<f64> = None;
+        for (along, k) in hits {
+            if stop_at.is_some_and(|stop| along > stop) {
+                break;
+            }
             let seg = &segments[k];
             let f = seg.face as usize;
             if faces.is_receiver[f] {
@@ -446,8 +453,8 @@ pub fn trace_swath(
                     landed = true;
                 }
             }
-            if faces.is_occluder[f] {
-                break;
+            if faces.is_occluder[f] && stop_at.is_none() {
+                stop_at = Some(along + eps);
             }
         }
         if !landed {
@@ -727,4 +734,69 @@ fn plane_segment(
         end: [e0, e1],
         s_range,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{prepare_instance, Prepared};
+
+    const EPS: f64 = 0.01;
+
+    /// A unit quad at y = 1 over a sheet at y = 0 drawn twice, once per side (as Kenney's
+    /// grass blades are), sun straight down: the swath of the quad's edge x = 1 lands on
+    /// both coincident faces below it, not only on the first one the lines reach.
+    #[test]
+    fn a_swath_lands_on_both_faces_of_a_double_sided_sheet() {
+        let v = DVec3::new;
+        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
+        let sheet = [
+            v(-1., 0., -1.),
+            v(2., 0., -1.),
+            v(2., 0., 2.),
+            v(-1., 0., 2.),
+        ];
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
+                prepare_instance(&sheet, &[[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]], 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let mesh = &prepared.instances[0];
+        let (a, b) = (v(1., 1., 0.), v(1., 1., 1.));
+        let at = |w: u32| mesh.weld.positions[w as usize];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+                (p, q) == (a, b) || (p, q) == (b, a)
+            })
+            .expect("the edge x = 1");
+        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+        let own: Vec<u32> = (0..faces.faces.len() as u32)
+            .filter(|&g| {
+                let r = faces.faces[g as usize];
+                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
+            })
+            .collect();
+        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        trace_swath(
+            p,
+            q,
+            (0, e),
+            &own,
+            &down,
+            &faces,
+            EPS,
+            &mut stats,
+            &mut pieces,
+        );
+        let mut receivers: Vec<FaceRef> = pieces.iter().map(|s| s.receiver).collect();
+        receivers.sort_unstable();
+        receivers.dedup();
+        let sheet_face = |face| FaceRef { instance: 1, face };
+        assert_eq!(receivers, vec![sheet_face(0), sheet_face(2)], "{stats:?}");
+    }
 }

@@ -496,7 +496,6 @@ fn dense_grass_merges_without_cracks_as_eps_grows() {
 }
 
 #[test]
-#[ignore = "issue 6: grass_large + ground, sun (0.3, −1, 0.2): 3 of 19,870 far points misclassified at the default ε; 828 → 838 triangles from ε_rel 1e-4 to 1e-3"]
 fn dense_grass_is_exact_away_from_boundaries() {
     grass(true);
 }
