@@ -577,7 +577,7 @@ fn soup_twins_cast_the_same_shadows() {
 }
 
 #[test]
-#[ignore = "issue 6: spider + ground, sun (0.3, −1, 0.2): 3,672 output triangles indexed, 3,676 as soup (same silhouettes, swaths and segment count; the casts differ: degenerate ESLs 178 vs 180, blocker fans 6 vs 7)"]
+#[ignore = "issue 6: spider + ground, sun (0.3, −1, 0.2): 3,726 output triangles indexed, 3,730 as soup (same silhouettes, swaths and segment count; the casts differ: degenerate ESLs 178 vs 180, blocker fans 6 vs 7)"]
 fn spider_soup_twin_has_the_same_triangles() {
     let (ta, tb) = soup_twin_triangles("spider.glb", &spider_with_ground());
     assert_eq!(ta, tb, "spider.glb: output triangles indexed and as soup");
