@@ -496,7 +496,6 @@ fn dense_grass_merges_without_cracks_as_eps_grows() {
 }
 
 #[test]
-#[ignore = "issue 6: grass_large + ground, sun (0.3, −1, 0.2): 3 of 19,870 far points misclassified at the default ε; 828 → 838 triangles from ε_rel 1e-4 to 1e-3"]
 fn dense_grass_is_exact_away_from_boundaries() {
     grass(true);
 }
@@ -632,7 +631,7 @@ fn spider_soup_file_and_its_indexed_twin() {
 }
 
 #[test]
-#[ignore = "issue 6: 3 of 19,670 far points misclassified (the T-junctions and refacet failures are fixed); ~17 s in a test build"]
+#[ignore = "issue 6: 2 of 19,676 far points misclassified (was 3; the T-junctions and refacet failures are fixed): one on a 230-long sliver 1.6° from edge-on, see ROBUSTNESS.md; ~17 s in a test build"]
 fn cad_soup_with_zero_area_duplicate_and_nonmanifold_faces() {
     let scene = with_ground(load(&shared_scene("2CylinderEngine/2CylinderEngine.glb")));
     let opts = options(EpsilonSpec::default(), &[DVec3::new(0.3, -1.0, 0.2)]);
@@ -701,8 +700,8 @@ fn cad_parts() -> (Scene, BakeOptions) {
 fn cad_soup_parts_with_zero_area_faces() {
     // Completes, no refacet failure, values in range, crack-free (no new welded boundary:
     // faces collapsed by the weld and zero-area faces are split where their neighbours
-    // are), and the mean error against the truth within the README's target (0.002). What
-    // still fails (one far point) is asserted by the ignored test below.
+    // are), and the mean error against the truth within the README's target (0.002). The
+    // test below asserts no far point wrong.
     let (scene, opts) = cad_parts();
     let t = Instant::now();
     let bake = analytic(&scene, &opts);
@@ -720,7 +719,6 @@ fn cad_soup_parts_with_zero_area_faces() {
 }
 
 #[test]
-#[ignore = "issue 6: 1 of 19,898 far points misclassified on 2CylinderEngine parts (the T-junctions are fixed: asserted above)"]
 fn cad_soup_parts_are_crack_free_and_exact() {
     let (scene, opts) = cad_parts();
     check_scene_with(
