@@ -24,6 +24,7 @@ use i_overlay::float::single::SingleFloatOverlay;
 use crate::accel::Bvh;
 use crate::geom::polygon::{clip_box, clip_half_plane, clip_half_space, lambert, signed_area};
 use crate::geom::{Aabb, Tolerance};
+use crate::mesh::weld::{fast_map, FastMap};
 use crate::reference::{Irradiance, ReceiverPoint};
 use crate::scene::{Emitter, Light};
 
@@ -33,8 +34,79 @@ pub struct SoftShader<'a> {
     emitters: Vec<Option<Emitter>>,
     /// The occluder triangles, indexed as in `bvh`.
     triangles: &'a [[DVec3; 3]],
+    /// Per occluder triangle its corners as vertex ids (bit-identical positions are one
+    /// vertex), so that an edge shared by two triangles is recognized after projection.
+    vertex_ids: Vec<[u32; 3]>,
+    /// Per occluder triangle and edge k (corner k to k + 1): the triangle across it times 2,
+    /// plus 1 if that triangle runs along the edge the other way; [`NO_NEIGHBOUR`] on a
+    /// boundary or non-manifold edge.
+    neighbours: Vec<[u32; 3]>,
     bvh: &'a Bvh,
     ray_offset: f64,
+    union: Union,
+}
+
+/// What the occluders' projections are handed to the polygon union as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Union {
+    /// Boundary loops: every projected triangle wound counter-clockwise, and edges that two
+    /// of them traverse in opposite directions (neighbours facing the same way from the
+    /// point) cancelled. The winding number of what is left is, at every point, the number
+    /// of projected triangles covering it, so its non-zero region is their union; but
+    /// `i_overlay` only sees the outlines of same-facing patches, not thousands of
+    /// overlapping triangles. Triangles cut by the slab's planes stay single polygons.
+    Loops,
+    /// Every projected triangle as its own polygon: the plain construction, kept as the
+    /// reference that the loops are tested against.
+    Triangles,
+}
+
+/// A directed edge of a projected occluder triangle: welded vertex ids and the projection
+/// of its start.
+#[derive(Debug, Clone, Copy)]
+struct ProjectedEdge {
+    from: u32,
+    to: u32,
+    at: DVec2,
+}
+
+/// Chains directed edges into closed loops. Every vertex must have as many edges in as out
+/// (true of the boundary of any sum of triangles, cancelled pairs removed), so a walk along
+/// unused edges returns to its start. Deterministic (sorted by vertex ids).
+fn boundary_loops(mut kept: Vec<ProjectedEdge>) -> Vec<Vec<DVec2>> {
+    kept.sort_unstable_by_key(|e| (e.from, e.to));
+    let n = kept.len();
+    let mut used = vec![false; n];
+    // Per vertex: the first edge out of it that may still be unused.
+    let mut cursor: FastMap<u32, usize> = fast_map(n);
+    let mut take = |v: u32, used: &[bool]| -> Option<usize> {
+        let k = cursor
+            .entry(v)
+            .or_insert_with(|| kept.partition_point(|e| e.from < v));
+        while *k < n && kept[*k].from == v && used[*k] {
+            *k += 1;
+        }
+        (*k < n && kept[*k].from == v).then_some(*k)
+    };
+    let mut loops = Vec::new();
+    for s in 0..n {
+        if used[s] {
+            continue;
+        }
+        used[s] = true;
+        let start = kept[s].from;
+        let mut contour = vec![kept[s].at];
+        let mut v = kept[s].to;
+        while v != start {
+            // Always found (see above); a missing edge would only close the loop early.
+            let Some(k) = take(v, &used) else { break };
+            used[k] = true;
+            contour.push(kept[k].at);
+            v = kept[k].to;
+        }
+        loops.push(contour);
+    }
+    loops
 }
 
 /// Statistics of one evaluation (summed by callers that report them).
@@ -44,6 +116,67 @@ pub struct PointStats {
     pub projected: u64,
 }
 
+/// Per triangle, its corners' ids among the distinct positions (by bit pattern).
+fn weld_bits(triangles: &[[DVec3; 3]]) -> Vec<[u32; 3]> {
+    let mut ids: FastMap<[u64; 3], u32> = fast_map(triangles.len());
+    triangles
+        .iter()
+        .map(|t| {
+            t.map(|p| {
+                let next = ids.len() as u32;
+                *ids.entry(p.to_array().map(f64::to_bits)).or_insert(next)
+            })
+        })
+        .collect()
+}
+
+const NO_NEIGHBOUR: u32 = u32::MAX;
+
+/// [`SoftShader::neighbours`] of triangles given by vertex ids.
+fn edge_neighbours(vertex_ids: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    // (low, high, triangle, edge) of every triangle edge, sorted: an edge's sides are adjacent.
+    let mut sides: Vec<(u32, u32, u32, u8)> = Vec::with_capacity(vertex_ids.len() * 3);
+    for (t, v) in vertex_ids.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (v[k], v[(k + 1) % 3]);
+            if a != b {
+                sides.push((a.min(b), a.max(b), t as u32, k as u8));
+            }
+        }
+    }
+    sides.sort_unstable();
+    let mut out = vec![[NO_NEIGHBOUR; 3]; vertex_ids.len()];
+    let mut i = 0;
+    while i < sides.len() {
+        let mut j = i + 1;
+        while j < sides.len() && sides[j].0 == sides[i].0 && sides[j].1 == sides[i].1 {
+            j += 1;
+        }
+        if j == i + 2 {
+            let ((_, _, s, ks), (_, _, t, kt)) = (sides[i], sides[i + 1]);
+            let forward = |t: u32, k: u8| vertex_ids[t as usize][k as usize] == sides[i].0;
+            let opposite = (forward(s, ks) != forward(t, kt)) as u32;
+            out[s as usize][ks as usize] = 2 * t + opposite;
+            out[t as usize][kt as usize] = 2 * s + opposite;
+        }
+        i = j;
+    }
+    out
+}
+
+/// Per thread, which occluder triangles the current evaluation projected and how: a
+/// generation stamp per triangle (so nothing is cleared between evaluations) and whether its
+/// projection was reversed to wind counter-clockwise.
+#[derive(Default)]
+struct Marks {
+    generation: u32,
+    stamps: Vec<(u32, bool)>,
+}
+
+thread_local! {
+    static MARKS: std::cell::RefCell<Marks> = std::cell::RefCell::new(Marks::default());
+}
+
 impl<'a> SoftShader<'a> {
     pub fn new(
         lights: &[Light],
@@ -51,15 +184,24 @@ impl<'a> SoftShader<'a> {
         bvh: &'a Bvh,
         tolerance: &Tolerance,
     ) -> SoftShader<'a> {
+        let vertex_ids = weld_bits(triangles);
         SoftShader {
             emitters: lights
                 .iter()
                 .map(|l| Emitter::of(l, tolerance.eps))
                 .collect(),
+            neighbours: edge_neighbours(&vertex_ids),
+            vertex_ids,
             triangles,
             bvh,
             ray_offset: tolerance.ray_offset,
+            union: Union::Loops,
         }
+    }
+
+    /// The same shader with the occluders' projections united as `union`.
+    pub fn with_union(self, union: Union) -> SoftShader<'a> {
+        SoftShader { union, ..self }
     }
 
     /// Whether light `l` is soft (shaded here).
@@ -180,6 +322,46 @@ impl<'a> SoftShader<'a> {
         found
     }
 
+    /// The edges of the projected triangles `whole`, each wound counter-clockwise, less the
+    /// edges that a neighbour in `whole` runs along the other way (same facing from the
+    /// point).
+    fn uncancelled_edges(&self, whole: &[(u32, [DVec2; 3], bool)]) -> Vec<ProjectedEdge> {
+        MARKS.with_borrow_mut(|marks| {
+            marks.generation = marks.generation.wrapping_add(1);
+            if marks.generation == 0 || marks.stamps.len() < self.triangles.len() {
+                marks.stamps.clear();
+                marks.stamps.resize(self.triangles.len(), (0, false));
+                marks.generation = 1;
+            }
+            let generation = marks.generation;
+            for &(id, _, reversed) in whole {
+                marks.stamps[id as usize] = (generation, reversed);
+            }
+            let mut edges = Vec::with_capacity(whole.len());
+            for &(id, q, reversed) in whole {
+                let v = self.vertex_ids[id as usize];
+                for k in 0..3 {
+                    let across = self.neighbours[id as usize][k];
+                    if across != NO_NEIGHBOUR {
+                        let (stamp, other) = marks.stamps[(across / 2) as usize];
+                        // Traversed the other way by the neighbour: cancelled.
+                        if stamp == generation && (reversed ^ other ^ (across & 1 == 1)) {
+                            continue;
+                        }
+                    }
+                    let (a, b) = (k, (k + 1) % 3);
+                    let (a, b) = if reversed { (b, a) } else { (a, b) };
+                    edges.push(ProjectedEdge {
+                        from: v[a],
+                        to: v[b],
+                        at: q[a],
+                    });
+                }
+            }
+            edges
+        })
+    }
+
     /// [`Self::irradiance`] with statistics.
     ///
     /// A two-sided (not oriented) point takes the side that sees more of the light, by
@@ -283,10 +465,33 @@ impl<'a> SoftShader<'a> {
         };
         let margin = (hi - lo).max_element() * 1e-6;
         let (blo, bhi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
+        let depth = |x: DVec3| (x - c).dot(m);
+        let project = |x: DVec3, d: f64| {
+            let q = (x - c) * (h / d) - to_plane;
+            DVec2::new(q.dot(e.ex), q.dot(e.ey))
+        };
         let mut clips: Vec<Vec<[f64; 2]>> = Vec::new();
+        // Triangles whole in the slab: (id, projected corners, reversed).
+        let mut whole: Vec<(u32, [DVec2; 3], bool)> = Vec::new();
         self.bvh.query_where(box_inside, |id| {
             let t = &self.triangles[id as usize];
-            let depth = |x: DVec3| (x - c).dot(m);
+            let d = t.map(depth);
+            let in_slab = d.iter().all(|&x| x >= near && (e.distant || x <= h - near));
+            if in_slab && self.union == Union::Loops {
+                // Whole in the slab: its edges go to the loops, counter-clockwise.
+                let q = [0, 1, 2].map(|k| project(t[k], d[k]));
+                let (qlo, qhi) = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
+                if qlo.x > bhi.x || qlo.y > bhi.y || qhi.x < blo.x || qhi.y < blo.y {
+                    return;
+                }
+                let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+                if area == 0.0 || !area.is_finite() {
+                    return;
+                }
+                stats.projected += 1;
+                whole.push((id, q, area < 0.0));
+                return;
+            }
             let mut poly = clip_half_space(t, |x| depth(x) - near);
             if !e.distant {
                 poly = clip_half_space(&poly, |x| h - near - depth(x));
@@ -294,13 +499,7 @@ impl<'a> SoftShader<'a> {
             if poly.len() < 3 {
                 return;
             }
-            let proj: Vec<DVec2> = poly
-                .iter()
-                .map(|&x| {
-                    let q = (x - c) * (h / depth(x)) - to_plane;
-                    DVec2::new(q.dot(e.ex), q.dot(e.ey))
-                })
-                .collect();
+            let proj: Vec<DVec2> = poly.iter().map(|&x| project(x, depth(x))).collect();
             let mut cut = clip_box(&proj, blo, bhi);
             if cut.len() < 3 {
                 return;
@@ -315,6 +514,14 @@ impl<'a> SoftShader<'a> {
             stats.projected += 1;
             clips.push(cut.iter().map(|q| [q.x, q.y]).collect());
         });
+        for contour in boundary_loops(self.uncancelled_edges(&whole)) {
+            let cut = clip_box(&contour, blo, bhi);
+            // Not reoriented: a loop may bound a hole of its patch.
+            let area = signed_area(&cut);
+            if cut.len() >= 3 && area != 0.0 && area.is_finite() {
+                clips.push(cut.iter().map(|q| [q.x, q.y]).collect());
+            }
+        }
         if clips.is_empty() {
             let irr = Irradiance {
                 occluded: unoccluded,
@@ -506,5 +713,71 @@ mod tests {
         };
         let points: Vec<ReceiverPoint> = (0..10).map(|i| up(-0.5 + 0.1 * i as f64, 0.05)).collect();
         compare_with_rays(&[sun], &tris, &points);
+    }
+
+    /// A random height field of `n` × `n` cells over [-1, 1]², heights from `heights`
+    /// (folded, so that seen from below some of its triangles face each way; some above the
+    /// light or below the receiver, so that the slab cuts them), every other triangle's
+    /// winding flipped when `mixed`.
+    fn height_field(n: usize, heights: &[f64], mixed: bool) -> Vec<[DVec3; 3]> {
+        let at = |i: usize, j: usize| {
+            let s = |k: usize| -1.0 + 2.0 * k as f64 / n as f64;
+            DVec3::new(s(i), heights[(i * (n + 1) + j) % heights.len()], s(j))
+        };
+        let mut tris = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                tris.push([a, b, c]);
+                tris.push(if mixed && (i + j) % 2 == 1 {
+                    [a, d, c]
+                } else {
+                    [a, c, d]
+                });
+            }
+        }
+        tris
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 256,
+            ..proptest::prelude::ProptestConfig::default()
+        })]
+
+        /// The boundary loops of patches give the same visible part of the light as the
+        /// union of every projected triangle on its own.
+        #[test]
+        fn patch_loops_match_the_per_triangle_union(
+            n in 1usize..7,
+            heights in proptest::collection::vec(-0.3f64..2.4, 4..64),
+            mixed in proptest::bool::ANY,
+            points in proptest::collection::vec((-1.5f64..1.5, -1.5f64..1.5, -0.6f64..0.6), 1..6),
+        ) {
+            let tris = height_field(n, &heights, mixed);
+            let light = rect_light(1.0, 0.6, DVec3::new(0.1, 2.0, -0.05));
+            let lights = [light];
+            let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 10.0);
+            let bvh = Bvh::build(&tris);
+            let loops = SoftShader::new(&lights, &tris, &bvh, &tol);
+            let single = SoftShader::new(&lights, &tris, &bvh, &tol).with_union(Union::Triangles);
+            for (x, z, tilt) in points {
+                let p = ReceiverPoint {
+                    position: DVec3::new(x, 0.0, z),
+                    normal: DVec3::new(tilt, 1.0, 0.0).normalize(),
+                    oriented: false,
+                };
+                let (a, _) = loops.irradiance(&p, 0);
+                let (b, _) = single.irradiance(&p, 0);
+                proptest::prop_assert!(a.unoccluded == b.unoccluded);
+                // Both are exact up to i_overlay's snapping to integers over the input's
+                // bounding box (about 1e-9 of it), which differs between the two inputs.
+                proptest::prop_assert!(
+                    (a.occluded - b.occluded).abs() <= 1e-7 * b.unoccluded,
+                    "at {}: loops {} triangles {} of {}", p.position, a.occluded, b.occluded,
+                    b.unoccluded
+                );
+            }
+        }
     }
 }
