@@ -218,6 +218,10 @@ pub fn refine(
             }
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                // Never split, so its midpoint's value would never be used.
+                if (p[(k + 1) % 3] - p[k]).length() < opts.min_edge {
+                    continue;
+                }
                 let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                 let key = if ka <= kb { (ka, kb) } else { (kb, ka) };
                 if edges.contains_key(&key) || !pending.insert(key) {
