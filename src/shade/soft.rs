@@ -34,12 +34,18 @@ pub struct SoftShader<'a> {
     emitters: Vec<Option<Emitter>>,
     /// The occluder triangles, indexed as in `bvh`.
     triangles: &'a [[DVec3; 3]],
-    /// Per occluder triangle its corners as vertex ids (bit-identical positions are one
-    /// vertex), so that an edge shared by two triangles is recognized after projection.
+    /// Per triangle id its slot: the triangles numbered in the order the BVH's leaves are
+    /// walked, so that a query reads what it finds (nearly) in sequence, not scattered
+    /// over megabytes.
+    slot_of: Vec<u32>,
+    /// Per slot, the triangle.
+    by_slot: Vec<[DVec3; 3]>,
+    /// Per slot, its corners as vertex ids (bit-identical positions are one vertex), so
+    /// that an edge shared by two triangles is recognized after projection.
     vertex_ids: Vec<[u32; 3]>,
-    /// Per occluder triangle and edge k (corner k to k + 1): the triangle across it times 2,
-    /// plus 1 if that triangle runs along the edge the other way; [`NO_NEIGHBOUR`] on a
-    /// boundary or non-manifold edge.
+    /// Per slot and edge k (corner k to k + 1): the slot across it times 2, plus 1 if that
+    /// triangle runs along the edge the other way; [`NO_NEIGHBOUR`] on a boundary or
+    /// non-manifold edge.
     neighbours: Vec<[u32; 3]>,
     bvh: &'a Bvh,
     ray_offset: f64,
@@ -184,7 +190,19 @@ impl<'a> SoftShader<'a> {
         bvh: &'a Bvh,
         tolerance: &Tolerance,
     ) -> SoftShader<'a> {
-        let vertex_ids = weld_bits(triangles);
+        let n = triangles.len();
+        let mut slot_of = vec![u32::MAX; n];
+        let mut in_order: Vec<u32> = Vec::with_capacity(n);
+        let mut place = |id: u32| {
+            if slot_of.get(id as usize) == Some(&u32::MAX) {
+                slot_of[id as usize] = in_order.len() as u32;
+                in_order.push(id);
+            }
+        };
+        bvh.query_where(|_| true, &mut place);
+        (0..n as u32).for_each(&mut place);
+        let by_slot: Vec<[DVec3; 3]> = in_order.iter().map(|&id| triangles[id as usize]).collect();
+        let vertex_ids = weld_bits(&by_slot);
         SoftShader {
             emitters: lights
                 .iter()
@@ -192,6 +210,8 @@ impl<'a> SoftShader<'a> {
                 .collect(),
             neighbours: edge_neighbours(&vertex_ids),
             vertex_ids,
+            slot_of,
+            by_slot,
             triangles,
             bvh,
             ray_offset: tolerance.ray_offset,
@@ -326,22 +346,23 @@ impl<'a> SoftShader<'a> {
     /// edges that a neighbour in `whole` runs along the other way (same facing from the
     /// point).
     fn uncancelled_edges(&self, whole: &[(u32, [DVec2; 3], bool)]) -> Vec<ProjectedEdge> {
+        let n = self.by_slot.len();
         MARKS.with_borrow_mut(|marks| {
             marks.generation = marks.generation.wrapping_add(1);
-            if marks.generation == 0 || marks.stamps.len() < self.triangles.len() {
+            if marks.generation == 0 || marks.stamps.len() < n {
                 marks.stamps.clear();
-                marks.stamps.resize(self.triangles.len(), (0, false));
+                marks.stamps.resize(n, (0, false));
                 marks.generation = 1;
             }
             let generation = marks.generation;
-            for &(id, _, reversed) in whole {
-                marks.stamps[id as usize] = (generation, reversed);
+            for &(slot, _, reversed) in whole {
+                marks.stamps[slot as usize] = (generation, reversed);
             }
             let mut edges = Vec::with_capacity(whole.len());
-            for &(id, q, reversed) in whole {
-                let v = self.vertex_ids[id as usize];
+            for &(slot, q, reversed) in whole {
+                let v = self.vertex_ids[slot as usize];
                 for k in 0..3 {
-                    let across = self.neighbours[id as usize][k];
+                    let across = self.neighbours[slot as usize][k];
                     if across != NO_NEIGHBOUR {
                         let (stamp, other) = marks.stamps[(across / 2) as usize];
                         // Traversed the other way by the neighbour: cancelled.
@@ -471,10 +492,13 @@ impl<'a> SoftShader<'a> {
             DVec2::new(q.dot(e.ex), q.dot(e.ey))
         };
         let mut clips: Vec<Vec<[f64; 2]>> = Vec::new();
-        // Triangles whole in the slab: (id, projected corners, reversed).
+        // Triangles whole in the slab: (slot, projected corners, reversed).
         let mut whole: Vec<(u32, [DVec2; 3], bool)> = Vec::new();
         self.bvh.query_where(box_inside, |id| {
-            let t = &self.triangles[id as usize];
+            let Some(&slot) = self.slot_of.get(id as usize) else {
+                return;
+            };
+            let t = &self.by_slot[slot as usize];
             let d = t.map(depth);
             let in_slab = d.iter().all(|&x| x >= near && (e.distant || x <= h - near));
             if in_slab && self.union == Union::Loops {
@@ -489,7 +513,7 @@ impl<'a> SoftShader<'a> {
                     return;
                 }
                 stats.projected += 1;
-                whole.push((id, q, area < 0.0));
+                whole.push((slot, q, area < 0.0));
                 return;
             }
             let mut poly = clip_half_space(t, |x| depth(x) - near);
