@@ -8,7 +8,9 @@
 //!
 //! `cargo bench --bench soft [-- --json]`. `EPSBAKE_BENCH_RUNS` (default 3; medians);
 //! `EPSBAKE_BENCH_QUICK=1`: one run of the rect fixture with fewer truth rays (CI smoke run);
-//! `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT.
+//! `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT;
+//! `EPSBAKE_BENCH_MAX_SUBDIVIDE=K`: the sampled baseline stops at `--subdivide K` at most
+//! (the bunny's K=3 alone takes many minutes).
 
 mod common;
 
@@ -173,6 +175,10 @@ fn main() {
     }
     // `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT.
     let only = std::env::var("EPSBAKE_BENCH_ONLY").unwrap_or_default();
+    let subdivide_cap: u32 = std::env::var("EPSBAKE_BENCH_MAX_SUBDIVIDE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(u32::MAX);
     for case in cases(quick).into_iter().filter(|c| c.name.contains(&only)) {
         let mut scene = epsbake::scene::load(&root.join(case.path)).expect("load");
         if case.ground {
@@ -231,7 +237,7 @@ fn main() {
         // The sampled baseline at the analytic bake's default tolerance.
         opts.method = Method::Sampled;
         opts.sampled.samples = 256;
-        for level in 0..=case.max_subdivide {
+        for level in 0..=case.max_subdivide.min(subdivide_cap) {
             opts.sampled.subdivide = level;
             let t = Instant::now();
             let b = epsbake::bake(&scene, &opts, &NoProgress).expect("sampled bake");
