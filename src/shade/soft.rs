@@ -10,7 +10,10 @@
 //!    plane and projected from `c` onto that plane;
 //! 3. their union is subtracted from the emitter (`i_overlay`, a maintained polygon boolean
 //!    crate with exact integer snapping; hand-written clipping of thousands of overlapping
-//!    triangles is where robustness goes to die), and
+//!    triangles is where robustness goes to die); it is handed the boundary loops of
+//!    patches of projected triangles rather than the triangles themselves ([`Union`]),
+//!    clipped to a box around the emitter so that `i_overlay`'s snapping grid stays fine,
+//!    and
 //! 4. the remaining polygons, holes negative, are integrated with Lambert's formula
 //!    ([`lambert`]): ∫ cos θ dω, the irradiance per unit radiance.
 //!
