@@ -175,6 +175,9 @@ pub fn refine(
     let mut edges: HashMap<EdgeKey, EdgeState> = HashMap::new();
     let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
     let mut active: Vec<usize> = (0..mesh.triangles.len()).collect();
+    // Centroid values carried to the middle triangle of a four-way split, whose centroid is
+    // its parent's (the same point up to rounding): by triangle index.
+    let mut carried: HashMap<usize, SoftValues> = HashMap::new();
 
     for depth in 1..=opts.max_depth {
         if active.is_empty() || mesh.triangles.len() >= opts.max_triangles {
@@ -187,6 +190,7 @@ pub fn refine(
         }
         let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
         let mut forced: Vec<usize> = Vec::new();
+        let mut known: Vec<(usize, SoftValues)> = Vec::new();
         let mut pending: std::collections::HashSet<EdgeKey> = Default::default();
         for &t in &active {
             let tri = mesh.triangles[t];
@@ -231,9 +235,13 @@ pub fn refine(
                 let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
                 probes.push((Probe::Edge { key, a, b }, eval(positions, &r), face));
             }
-            probes.push((Probe::Centroid { t }, (p[0] + p[1] + p[2]) / 3.0, face));
+            match carried.remove(&t) {
+                Some(vals) => known.push((t, vals)),
+                None => probes.push((Probe::Centroid { t }, (p[0] + p[1] + p[2]) / 3.0, face)),
+            }
         }
-        if probes.is_empty() {
+        carried.clear();
+        if probes.is_empty() && known.is_empty() {
             break;
         }
         // 2. Exact values there, in parallel, in a fixed order.
@@ -244,6 +252,21 @@ pub fn refine(
         stats.evaluations += results.len() as u64;
         // 3. Marks.
         let len_ok = |a: u32, b: u32| (pos[a as usize] - pos[b as usize]).length() >= opts.min_edge;
+        let centroid_off = |t: usize, vals: &SoftValues| {
+            let tri = mesh.triangles[t];
+            (0..soft_lights.len()).any(|s| {
+                let l = soft_lights[s];
+                let mean = tri.iter().map(|&c| mesh.values[c as usize][l]).sum::<f32>() / 3.0;
+                (vals[s].0 - mean).abs() > tol
+            })
+        };
+        let mut centroids: HashMap<usize, SoftValues> = HashMap::new();
+        for (t, vals) in known {
+            if centroid_off(t, &vals) {
+                forced.push(t);
+            }
+            centroids.insert(t, vals);
+        }
         for ((probe, _, _), vals) in probes.into_iter().zip(results) {
             match probe {
                 Probe::Edge { key, a, b } => {
@@ -262,16 +285,10 @@ pub fn refine(
                     );
                 }
                 Probe::Centroid { t } => {
-                    let tri = mesh.triangles[t];
-                    let off = (0..soft_lights.len()).any(|s| {
-                        let l = soft_lights[s];
-                        let mean =
-                            tri.iter().map(|&c| mesh.values[c as usize][l]).sum::<f32>() / 3.0;
-                        (vals[s].0 - mean).abs() > tol
-                    });
-                    if off {
+                    if centroid_off(t, &vals) {
                         forced.push(t);
                     }
+                    centroids.insert(t, vals);
                 }
             }
         }
@@ -378,12 +395,19 @@ pub fn refine(
             let Some(new) = new else { continue };
             split_any = true;
             let face = mesh.faces[t];
+            let four_way = new.len() == 4;
             let mut it = new.into_iter();
             if let Some(first) = it.next() {
                 mesh.triangles[t] = first;
                 next_active.push(t);
             }
-            for tri in it {
+            for (k, tri) in it.enumerate() {
+                // The fourth of a four-way split is the middle one.
+                if four_way && k == 2 {
+                    if let Some(vals) = centroids.remove(&t) {
+                        carried.insert(mesh.triangles.len(), vals);
+                    }
+                }
                 next_active.push(mesh.triangles.len());
                 mesh.triangles.push(tri);
                 mesh.faces.push(face);
