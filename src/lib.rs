@@ -90,6 +90,9 @@ pub struct BakeOptions {
     pub emissive_lights: bool,
     /// `--tolerance`: largest interpolation error of soft shadows (analytic bake).
     pub tolerance: f64,
+    /// `--area-events`: split receivers along the EV events of polygonal area lights before
+    /// shading them (analytic bake; [`visibility::area`]).
+    pub area_events: bool,
 }
 
 impl Default for BakeOptions {
@@ -110,6 +113,7 @@ impl Default for BakeOptions {
             area_lights: Vec::new(),
             emissive_lights: false,
             tolerance: Tolerance::DEFAULT_SHADE,
+            area_events: false,
         }
     }
 }
@@ -231,6 +235,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
             occluder_bvh,
             &tolerance,
             opts.sampled.samples,
+            opts.area_events,
             progress,
         );
         return Ok(Bake {

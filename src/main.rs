@@ -289,6 +289,10 @@ struct BakeArgs {
     /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
     #[arg(long, value_name = "T", default_value_t = 0.01)]
     tolerance: f64,
+    /// Analytic, area lights: first split the receivers along the EV events of emitters with
+    /// at most 8 corners (rects, emissive quads), then shade and refine.
+    #[arg(long)]
+    area_events: bool,
     /// Bake method.
     #[arg(long, value_enum, default_value = "analytic")]
     method: MethodArg,
@@ -391,6 +395,7 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         },
         epsilon,
         tolerance: args.tolerance,
+        area_events: args.area_events,
         ..args.scene.bake_options()?
     };
     opts.sampled.subdivide = args.subdivide;

@@ -186,3 +186,47 @@ fn soft_light_options_report_bad_values() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn area_events_split_the_ground_along_each_corners_shadow() {
+    // The rect fixture with `--area-events`: the EV events of the light's 4 corners are
+    // traced and land as segments; the output stays valid, crack-free and in range, and
+    // its error stays within the tolerance.
+    let path = fixture("rect_light_over_plane.glb");
+    let scene = epsbake::scene::load(&path).expect("load");
+    let with = BakeOptions {
+        area_events: true,
+        ..analytic(0.04)
+    };
+    let bake = epsbake::bake(&scene, &with, &NoProgress).expect("bake");
+    let v = bake.analytic.expect("analytic stats").visibility;
+    assert_eq!(v.emitter_corners, 4);
+    assert!(v.discontinuity_segments > 0 && v.swaths > 0, "{v:?}");
+    let plain = epsbake::bake(&scene, &analytic(0.04), &NoProgress).expect("bake");
+    let plain_v = plain.analytic.expect("analytic stats").visibility;
+    assert_eq!(plain_v.emitter_corners, 0);
+    assert_eq!(plain_v.discontinuity_segments, 0);
+    let (err, _) = mean_error(&path, &with, 3000, 1024);
+    assert!(err <= 0.04, "mean error {err}");
+
+    let dir = tempdir();
+    let out = dir.path().join("events.glb");
+    epsbake_ok(&[
+        "bake",
+        s(&path),
+        "-o",
+        s(&out),
+        "--area-events",
+        "--tolerance",
+        "0.04",
+        "-q",
+    ]);
+    assert_valid(&[&out]);
+    let (bi, ni, _) = open_edges(&path);
+    let (bo, no, _) = open_edges(&out);
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni);
+}
