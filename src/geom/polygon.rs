@@ -18,20 +18,7 @@ pub fn signed_area(poly: &[DVec2]) -> f64 {
 /// against one half-plane; a non-convex input may come out with zero-width bridges, which
 /// contribute nothing to areas or to [`lambert`]).
 pub fn clip_half_plane(poly: &[DVec2], f: impl Fn(DVec2) -> f64) -> Vec<DVec2> {
-    let n = poly.len();
-    let mut out = Vec::with_capacity(n + 2);
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        let (fa, fb) = (f(a), f(b));
-        if fa >= 0.0 {
-            out.push(a);
-        }
-        if (fa >= 0.0) != (fb >= 0.0) {
-            let t = fa / (fa - fb);
-            out.push(a + (b - a) * t);
-        }
-    }
-    out
+    clip_where_nonnegative(poly, f)
 }
 
 /// `poly` clipped to the axis-aligned box `[lo, hi]`.
@@ -44,6 +31,17 @@ pub fn clip_box(poly: &[DVec2], lo: DVec2, hi: DVec2) -> Vec<DVec2> {
 
 /// The part of the 3-D polygon `poly` where `f(p) ≥ 0`.
 pub fn clip_half_space(poly: &[DVec3], f: impl Fn(DVec3) -> f64) -> Vec<DVec3> {
+    clip_where_nonnegative(poly, f)
+}
+
+/// Sutherland–Hodgman against `f ≥ 0`, for 2-D and 3-D points alike.
+fn clip_where_nonnegative<P>(poly: &[P], f: impl Fn(P) -> f64) -> Vec<P>
+where
+    P: Copy
+        + std::ops::Add<Output = P>
+        + std::ops::Sub<Output = P>
+        + std::ops::Mul<f64, Output = P>,
+{
     let n = poly.len();
     let mut out = Vec::with_capacity(n + 2);
     for i in 0..n {

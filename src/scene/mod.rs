@@ -11,7 +11,7 @@ mod json;
 pub mod lights;
 mod load;
 #[cfg(test)]
-mod testutil;
+pub(crate) mod testutil;
 
 use std::path::PathBuf;
 

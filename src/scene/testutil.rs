@@ -110,3 +110,22 @@ pub(crate) fn glb(json: &str, bin: Option<&[u8]>) -> Vec<u8> {
     out[8..12].copy_from_slice(&len.to_le_bytes());
     out
 }
+
+/// An area light of `kind` centred at `at`, emitting straight down (−Y), its width along X
+/// and its height along −Z.
+pub(crate) fn downward_area_light(kind: super::LightKind, at: glam::DVec3) -> super::Light {
+    use glam::DVec3;
+    super::Light {
+        name: "area".into(),
+        source: super::LightSource::CommandLine,
+        kind,
+        color: DVec3::ONE,
+        intensity: 1.0,
+        position: at,
+        direction: DVec3::NEG_Y,
+        x_axis: DVec3::X,
+        y_axis: DVec3::NEG_Z,
+        range: None,
+        polygon: Vec::new(),
+    }
+}

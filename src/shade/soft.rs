@@ -255,17 +255,7 @@ impl<'a> SoftShader<'a> {
         let Some(e) = self.emitters.get(l).and_then(Option::as_ref) else {
             return false;
         };
-        let (mut lo, mut hi) = (e.polygon[0], e.polygon[0]);
-        for q in &e.polygon {
-            lo = lo.min(*q);
-            hi = hi.max(*q);
-        }
-        let rect = [
-            DVec2::new(lo.x, lo.y),
-            DVec2::new(hi.x, lo.y),
-            DVec2::new(hi.x, hi.y),
-            DVec2::new(lo.x, hi.y),
-        ];
+        let (_, _, rect) = bounding_rect(&e.polygon);
         let mut pts: Vec<DVec3> = tri.to_vec();
         let bounds = self.bvh.bounds();
         if e.distant {
@@ -454,17 +444,7 @@ impl<'a> SoftShader<'a> {
         }
 
         // 2. Occluders in the frustum through the emitter's bounding rectangle.
-        let (mut lo, mut hi) = (lit[0], lit[0]);
-        for q in &lit {
-            lo = lo.min(*q);
-            hi = hi.max(*q);
-        }
-        let rect = [
-            DVec2::new(lo.x, lo.y),
-            DVec2::new(hi.x, lo.y),
-            DVec2::new(hi.x, hi.y),
-            DVec2::new(lo.x, hi.y),
-        ];
+        let (lo, hi, rect) = bounding_rect(&lit);
         let centre = w3((lo + hi) * 0.5);
         let mut planes: Vec<(DVec3, f64)> = Vec::with_capacity(6);
         for k in 0..4 {
@@ -578,30 +558,38 @@ impl<'a> SoftShader<'a> {
     }
 }
 
+/// The bounding rectangle of a non-empty 2-D polygon: its low and high corners, and its
+/// four corners counter-clockwise from the low one.
+fn bounding_rect(poly: &[DVec2]) -> (DVec2, DVec2, [DVec2; 4]) {
+    let (mut lo, mut hi) = (poly[0], poly[0]);
+    for q in poly {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
+    }
+    let rect = [
+        DVec2::new(lo.x, lo.y),
+        DVec2::new(hi.x, lo.y),
+        DVec2::new(hi.x, hi.y),
+        DVec2::new(lo.x, hi.y),
+    ];
+    (lo, hi, rect)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geom::EpsilonSpec;
     use crate::reference::Sampler;
-    use crate::scene::{LightKind, LightSource};
+    use crate::scene::LightKind;
 
     fn rect_light(w: f64, h: f64, at: DVec3) -> Light {
-        Light {
-            name: "rect".into(),
-            source: LightSource::CommandLine,
-            kind: LightKind::Rect {
+        crate::scene::testutil::downward_area_light(
+            LightKind::Rect {
                 width: w,
                 height: h,
             },
-            color: DVec3::ONE,
-            intensity: 1.0,
-            position: at,
-            direction: DVec3::NEG_Y,
-            x_axis: DVec3::X,
-            y_axis: DVec3::NEG_Z,
-            range: None,
-            polygon: Vec::new(),
-        }
+            at,
+        )
     }
 
     fn quad(y: f64, x0: f64, x1: f64, z0: f64, z1: f64) -> [[DVec3; 3]; 2] {

@@ -239,29 +239,12 @@ pub fn draw_grid(
 mod tests {
     use super::*;
     use crate::geom::EpsilonSpec;
-    use crate::scene::{LightKind, LightSource};
+    use crate::scene::LightKind;
 
     /// The 12 triangles of the cube [−h, h]³, wound outward.
     fn cube(h: f64) -> Vec<[DVec3; 3]> {
-        let c = |i: usize| {
-            DVec3::new(
-                if i & 1 == 0 { -h } else { h },
-                if i & 2 == 0 { -h } else { h },
-                if i & 4 == 0 { -h } else { h },
-            )
-        };
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        quads
-            .iter()
-            .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
-            .collect()
+        let (p, t) = crate::mesh::topology::tests::cube(DVec3::splat(-h), 2.0 * h);
+        t.iter().map(|t| t.map(|v| p[v as usize])).collect()
     }
 
     #[test]
@@ -269,22 +252,13 @@ mod tests {
         // A 1 × 1 light at height 1 whose centre (x = 0.45) lies behind the plane of the
         // cube's +x face (x = 0.5): the face still sees the part of the light beyond x = 0.5,
         // unoccluded. Taking the side facing the light's centre would look into the cube.
-        let light = Light {
-            name: "rect".into(),
-            source: LightSource::CommandLine,
-            kind: LightKind::Rect {
+        let light = crate::scene::testutil::downward_area_light(
+            LightKind::Rect {
                 width: 1.0,
                 height: 1.0,
             },
-            color: DVec3::ONE,
-            intensity: 1.0,
-            position: DVec3::new(0.45, 1.0, 0.0),
-            direction: DVec3::NEG_Y,
-            x_axis: DVec3::X,
-            y_axis: DVec3::NEG_Z,
-            range: None,
-            polygon: Vec::new(),
-        };
+            DVec3::new(0.45, 1.0, 0.0),
+        );
         let tris = cube(0.5);
         let bvh = Bvh::build(&tris);
         let tolerance = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 3.0);

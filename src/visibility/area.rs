@@ -62,24 +62,12 @@ pub fn area_boundaries(
 mod tests {
     use super::*;
     use crate::mesh::{prepare_instance, Prepared};
-    use crate::scene::{LightKind, LightSource};
+    use crate::scene::LightKind;
 
     const EPS: f64 = 1e-4;
 
     fn light(kind: LightKind, at: DVec3) -> Light {
-        Light {
-            name: "area".into(),
-            source: LightSource::CommandLine,
-            kind,
-            color: DVec3::ONE,
-            intensity: 1.0,
-            position: at,
-            direction: DVec3::NEG_Y,
-            x_axis: DVec3::X,
-            y_axis: DVec3::NEG_Z,
-            range: None,
-            polygon: Vec::new(),
-        }
+        crate::scene::testutil::downward_area_light(kind, at)
     }
 
     /// A horizontal square [−h, h]² at height y, as two triangles.

@@ -48,28 +48,32 @@ pub struct CrossSection {
     pub dir: DVec3,
 }
 
+/// Two unit vectors `u`, `v` with `(u, v, d)` orthonormal for the unit direction `d`: `u`
+/// from `d` and the axis of its smallest component (stable under small changes of `d`).
+pub fn perpendicular_frame(d: DVec3) -> (DVec3, DVec3) {
+    let helper = if d.x.abs() <= d.y.abs() && d.x.abs() <= d.z.abs() {
+        DVec3::X
+    } else if d.y.abs() <= d.z.abs() {
+        DVec3::Y
+    } else {
+        DVec3::Z
+    };
+    let u = d.cross(helper).normalize();
+    (u, d.cross(u))
+}
+
 impl CrossSection {
     /// The cross-section at the foot of `near` on `line`.
     pub fn new(line: &Line, near: DVec3) -> CrossSection {
         let t0 = line.param(near);
         let centre = line.at(t0);
-        let d = line.dir;
-        // Any unit vector perpendicular to d, chosen by d's smallest component (stable).
-        let helper = if d.x.abs() <= d.y.abs() && d.x.abs() <= d.z.abs() {
-            DVec3::X
-        } else if d.y.abs() <= d.z.abs() {
-            DVec3::Y
-        } else {
-            DVec3::Z
-        };
-        let u = d.cross(helper).normalize();
-        let v = d.cross(u);
+        let (u, v) = perpendicular_frame(line.dir);
         CrossSection {
             centre,
             t0,
             u,
             v,
-            dir: d,
+            dir: line.dir,
         }
     }
 

@@ -154,15 +154,7 @@ pub fn classify_vertex(v: DVec3, wedges: &[[DVec3; 2]], dir: DVec3) -> VertexRol
     let Some(d) = dir.try_normalize() else {
         return VertexRole::Generator;
     };
-    let helper = if d.x.abs() <= d.y.abs() && d.x.abs() <= d.z.abs() {
-        DVec3::X
-    } else if d.y.abs() <= d.z.abs() {
-        DVec3::Y
-    } else {
-        DVec3::Z
-    };
-    let u = d.cross(helper).normalize();
-    let w = d.cross(u);
+    let (u, w) = super::predicates::perpendicular_frame(d);
     let proj = |x: DVec3| {
         let r = x - v;
         let p = glam::DVec2::new(r.dot(u), r.dot(w));
