@@ -105,7 +105,10 @@ pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint
         } else {
             (if_[1], false)
         };
-        if hi.0 .0 - lo.0 .0 <= eps {
+        // Pieces shorter than ε are kept down to the refacet merge tolerance (ε/100): the
+        // line crosses the receiver as pieces from each face of the piercer, and a gap in
+        // it would join the receiver's part inside the other body to the part outside.
+        if hi.0 .0 - lo.0 .0 <= 0.01 * eps {
             continue;
         }
         let point = |(_, k, p): (f64, usize, DVec3), on_receiver_edge: bool| -> TracePoint {
@@ -164,5 +167,46 @@ mod tests {
             }
         }
         assert!((covered - 0.6).abs() < 1e-9, "covered {covered}");
+    }
+
+    /// A horizontal unit square at y = 0 pierced by a wall x = 0.5 of two triangles whose
+    /// diagonal crosses y = 0 at z = 1 − 0.4ε: the wall's second triangle meets the square
+    /// along a piece shorter than ε. Dropping it would leave a gap in the intersection line,
+    /// and the face's region inside the wall would join the outside (a pipe through a
+    /// plate, lit inside the plate).
+    #[test]
+    fn an_intersection_line_shorter_than_eps_on_one_face_of_the_piercer_is_kept() {
+        let v = DVec3::new;
+        let square = [v(0., 0., 0.), v(1., 0., 0.), v(1., 0., 1.), v(0., 0., 1.)];
+        let c = 1.0 - 0.4 * EPS;
+        // The diagonal from (y −1, z 2c − 1.5) to (y 1, z 1.5): at y = 0 it is at z = c.
+        let wall = [
+            v(0.5, -1., 2.0 * c - 1.5),
+            v(0.5, -1., 1.5),
+            v(0.5, 1., 1.5),
+            v(0.5, 1., -0.5),
+            v(0.5, -1., -0.5),
+        ];
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&square, &[[0, 2, 1], [0, 3, 2]], 0.0),
+                prepare_instance(&wall, &[[0, 1, 2], [0, 2, 3], [0, 3, 4]], 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let mut covered = 0.0;
+        for g in 0..faces.faces.len() as u32 {
+            if faces.faces[g as usize].instance != 0 {
+                continue;
+            }
+            for (a, b) in pierced_segments(&faces, g, EPS) {
+                for p in [a.position(), b.position()] {
+                    assert!((p.x - 0.5).abs() < 1e-12 && p.y.abs() < 1e-12, "{p}");
+                }
+                covered += (a.position() - b.position()).length();
+            }
+        }
+        assert!((covered - 1.0).abs() < 1e-12, "covered {covered}");
     }
 }

@@ -380,11 +380,25 @@ pub fn trace_swath(
         last.0 = 1.0;
     }
 
-    // 3. Validate each piece by its midline.
-    // The midlines come in increasing s: the segments whose range holds the current one are
-    // kept in `active` (entered by range start, left once their range ends). Hits are
+    // 3. Validate each piece by its midline, then land it.
+    // The midlines come in increasing s: the segments whose range meets the current piece
+    // are kept in `active` (entered by range start, left once their range ends). Hits are
     // sorted with the segment index as tie-break, so the order they are found in is moot.
     let (mut next, mut active) = (0usize, Vec::<u32>::new());
+    // Where the first receiver beyond the edge may change: the ends of receiver segments.
+    // The ε-merge of step 2 decides visibility once per piece, but it must not decide where
+    // the piece lands: a piece ε wide across the shaft can cross several receiver faces
+    // (a pipe's facets seen nearly edge-on), and a single midline would land it on one of
+    // them only, leaving the others' long faces unsplit and wrongly shaded.
+    let receiver_ends: Vec<f64> = events
+        .iter()
+        .filter(|ev| ev.receiver_border)
+        .map(|ev| ev.s)
+        .collect();
+    let mut next_end = 0usize;
+    // Landing cuts closer than this are one (the refacet merge tolerance, ε/100, across the
+    // shaft): pieces narrower would be merged away there anyway.
+    let cut_tol = 0.01 * s_tol;
     // Per receiver face, its latest piece in `out`: consecutive pieces on one face are
     // collinear (the swath plane meets the face in one line) and share their end exactly
     // (both computed from the same segment at the same s), so they are one segment. The cut
@@ -397,112 +411,150 @@ pub fn trace_swath(
             continue;
         }
         let sm = 0.5 * (s0 + s1);
-        while next < by_start.len() && segments[by_start[next] as usize].s_range[0] <= sm {
+        while next < by_start.len() && segments[by_start[next] as usize].s_range[0] <= s1 {
             active.push(by_start[next]);
             next += 1;
         }
-        active.retain(|&k| segments[k as usize].s_range[1] >= sm);
-        let scale = frame.tau_scale(sm);
-        let mut hits: Vec<(f64, usize)> = Vec::new();
-        let mut blocked = false;
-        for &k in &active {
-            let (k, seg) = (k as usize, &segments[k as usize]);
-            let Some((tau, _)) = hit(&frame, seg, sm) else {
-                continue;
-            };
-            let along = tau * scale;
-            // Behind a point light: not between it and anything.
+        active.retain(|&k| segments[k as usize].s_range[1] >= s0);
+        let holds = |k: usize, s: f64| {
+            let r = segments[k].s_range;
+            r[0] <= s && s <= r[1]
+        };
+        // Where line(s) meets segment k, as a distance along the line from the edge (None:
+        // no meeting, or behind a point light: not between it and anything).
+        let along_at = |k: usize, s: f64| -> Option<f64> {
+            let (tau, _) = hit(&frame, &segments[k], s)?;
             if frame.parallel_dir.is_none() && tau <= -1.0 {
-                continue;
+                return None;
             }
-            if along < -eps {
-                if faces.is_occluder[seg.face as usize] {
-                    blocked = true;
-                    break;
-                }
-            } else {
-                hits.push((along, k));
-            }
-        }
+            Some(tau * frame.tau_scale(s))
+        };
+        let blocked = active.iter().any(|&k| {
+            let k = k as usize;
+            holds(k, sm)
+                && faces.is_occluder[segments[k].face as usize]
+                && along_at(k, sm).is_some_and(|along| along < -eps)
+        });
         stats.midlines_cast += 1;
         if blocked {
             stats.swaths_blocked += 1;
             continue;
         }
-        hits.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        // The piece is seen from the light; it lands, between consecutive receiver ends,
+        // on the first faces beyond the edge.
+        while next_end < receiver_ends.len() && receiver_ends[next_end] <= s0 + cut_tol {
+            next_end += 1;
+        }
+        let mut cuts = vec![s0];
+        while next_end < receiver_ends.len() && receiver_ends[next_end] < s1 - cut_tol {
+            let t = receiver_ends[next_end];
+            if t - cuts[cuts.len() - 1] > cut_tol {
+                cuts.push(t);
+            }
+            next_end += 1;
+        }
+        cuts.push(s1);
         let mut landed = false;
-        // The first occluder stops the lines, but faces within ε beyond it are touched, not
-        // hidden (the same surface: a double-sided sheet's coincident twin, a face in
-        // contact): they receive the piece too.
-        let mut stop_at: Option<f64> = None;
-        for (along, k) in hits {
-            if stop_at.is_some_and(|stop| along > stop) {
-                break;
-            }
-            let seg = &segments[k];
-            let f = seg.face as usize;
-            if faces.is_receiver[f] {
-                let end = |s: f64| -> Option<TracePoint> {
-                    // An endpoint of this segment on the ESL: use it exactly; of two (a
-                    // segment shorter than the tolerance), the nearer, whatever the face's
-                    // corner order made first (ties: the lexicographically smaller point).
-                    let lex = |p: DVec3| [p.x, p.y, p.z];
-                    let near = (0..2)
-                        .map(|e| ((seg.s_of_end(e, &frame) - s).abs(), e))
-                        .filter(|(d, _)| *d <= s_tol)
-                        .min_by(|x, y| {
-                            x.0.total_cmp(&y.0).then_with(|| {
-                                let (px, py) = (seg.end[x.1].position(), seg.end[y.1].position());
-                                lex(px)
-                                    .partial_cmp(&lex(py))
-                                    .unwrap_or(std::cmp::Ordering::Equal)
-                            })
-                        });
-                    if let Some((_, e)) = near {
-                        return Some(seg.end[e].clone());
-                    }
-                    let (_, mu) = hit(&frame, seg, s)?;
-                    let p0 = seg.end[0].position();
-                    let p1 = seg.end[1].position();
-                    Some(TracePoint::Interior(p0 + (p1 - p0) * mu))
-                };
-                if let (Some(pa), Some(pb)) = (end(s0), end(s1)) {
-                    let receiver = faces.faces[f];
-                    let previous = latest.iter_mut().find(|(r, _)| *r == receiver);
-                    match previous {
-                        Some((_, i))
-                            if matches!(out[*i].b, TracePoint::Interior(_)) && out[*i].b == pa =>
-                        {
-                            out[*i].b = pb;
-                            stats.collinear_pieces_merged += 1;
-                        }
-                        Some((_, i)) => {
-                            *i = out.len();
-                            out.push(SwathPiece {
-                                receiver,
-                                a: pa,
-                                b: pb,
-                            });
-                        }
-                        None => {
-                            latest.push((receiver, out.len()));
-                            out.push(SwathPiece {
-                                receiver,
-                                a: pa,
-                                b: pb,
-                            });
-                        }
-                    }
-                    stats.swaths += 1;
-                    landed = true;
+        for sub in cuts.windows(2) {
+            let (t0, t1) = (sub[0], sub[1]);
+            let tm = 0.5 * (t0 + t1);
+            let mut hits: Vec<(f64, usize)> = active
+                .iter()
+                .map(|&k| k as usize)
+                .filter(|&k| holds(k, tm))
+                .filter_map(|k| along_at(k, tm).map(|along| (along, k)))
+                .filter(|(along, _)| *along >= -eps)
+                .collect();
+            hits.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            // The first occluder stops the lines, but faces within ε beyond it are touched,
+            // not hidden (the same surface: a double-sided sheet's coincident twin, a face
+            // in contact): they receive the piece too.
+            let mut stop_at: Option<f64> = None;
+            for (along, k) in hits {
+                if stop_at.is_some_and(|stop| along > stop) {
+                    break;
                 }
-            }
-            if faces.is_occluder[f] && stop_at.is_none() {
-                stop_at = Some(along + eps);
+                let seg = &segments[k];
+                let f = seg.face as usize;
+                if faces.is_receiver[f] {
+                    // The piece's ends on this segment: at the piece's own ends (ESLs, merged
+                    // within s_tol) an endpoint of the segment within s_tol is used exactly;
+                    // at a landing cut (another receiver's end) only one within `cut_tol`.
+                    let end = |s: f64| -> Option<TracePoint> {
+                        let snap = if s == s0 || s == s1 { s_tol } else { cut_tol };
+                        // Of two ends (a segment shorter than the tolerance), the nearer,
+                        // whatever the face's corner order made first (ties: the
+                        // lexicographically smaller point).
+                        let lex = |p: DVec3| [p.x, p.y, p.z];
+                        let near = (0..2)
+                            .map(|e| ((seg.s_of_end(e, &frame) - s).abs(), e))
+                            .filter(|(d, _)| *d <= snap)
+                            .min_by(|x, y| {
+                                x.0.total_cmp(&y.0).then_with(|| {
+                                    let (px, py) =
+                                        (seg.end[x.1].position(), seg.end[y.1].position());
+                                    lex(px)
+                                        .partial_cmp(&lex(py))
+                                        .unwrap_or(std::cmp::Ordering::Equal)
+                                })
+                            });
+                        if let Some((_, e)) = near {
+                            return Some(seg.end[e].clone());
+                        }
+                        let (_, mu) = hit(&frame, seg, s)?;
+                        let p0 = seg.end[0].position();
+                        let p1 = seg.end[1].position();
+                        Some(TracePoint::Interior(p0 + (p1 - p0) * mu))
+                    };
+                    if let (Some(pa), Some(pb)) = (end(t0), end(t1)) {
+                        if pa != pb {
+                            push_piece(out, &mut latest, faces.faces[f], pa, pb, stats);
+                            landed = true;
+                        }
+                    }
+                }
+                if faces.is_occluder[f] && stop_at.is_none() {
+                    stop_at = Some(along + eps);
+                }
             }
         }
         if !landed {
             stats.swaths_unlanded += 1;
+        }
+    }
+}
+
+/// Appends the piece `pa`–`pb` on `receiver`, or extends the face's latest piece when it
+/// ends where this one starts (see step 3 of [`trace_swath`]).
+fn push_piece(
+    out: &mut Vec<SwathPiece>,
+    latest: &mut Vec<(FaceRef, usize)>,
+    receiver: FaceRef,
+    pa: TracePoint,
+    pb: TracePoint,
+    stats: &mut VisibilityStats,
+) {
+    stats.swaths += 1;
+    match latest.iter_mut().find(|(r, _)| *r == receiver) {
+        Some((_, i)) if matches!(out[*i].b, TracePoint::Interior(_)) && out[*i].b == pa => {
+            out[*i].b = pb;
+            stats.collinear_pieces_merged += 1;
+        }
+        Some((_, i)) => {
+            *i = out.len();
+            out.push(SwathPiece {
+                receiver,
+                a: pa,
+                b: pb,
+            });
+        }
+        None => {
+            latest.push((receiver, out.len()));
+            out.push(SwathPiece {
+                receiver,
+                a: pa,
+                b: pb,
+            });
         }
     }
 }
@@ -984,5 +1036,87 @@ mod tests {
         receivers.dedup();
         let sheet_face = |face| FaceRef { instance: 1, face };
         assert_eq!(receivers, vec![sheet_face(0), sheet_face(2)], "{stats:?}");
+    }
+
+    /// A unit quad at y = 1 over a ground of strips at y = 0, each long in x and 0.3ε wide in
+    /// z (a pipe's facets seen nearly edge-on look like this from the light), sun straight
+    /// down: the swath of the quad's edge x = 1 crosses ten strips within about 3ε of s, so
+    /// its ε-merged pieces cover several strips each. Every strip's two faces must receive
+    /// their part of the boundary, not only the faces the pieces' midlines hit.
+    #[test]
+    fn a_piece_lands_on_every_receiver_face_it_crosses() {
+        let v = DVec3::new;
+        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
+        let (width, strips) = (0.3 * EPS, 10);
+        let (mut ground, mut ground_tris) = (Vec::new(), Vec::new());
+        for i in 0..strips {
+            let z = 0.2 + width * i as f64;
+            let n = ground.len() as u32;
+            ground.extend([
+                v(-1., 0., z),
+                v(2., 0., z),
+                v(2., 0., z + width),
+                v(-1., 0., z + width),
+            ]);
+            ground_tris.extend([[n, n + 2, n + 1], [n, n + 3, n + 2]]);
+        }
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
+                prepare_instance(&ground, &ground_tris, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
+        let mesh = &prepared.instances[0];
+        let (a, b) = (v(1., 1., 0.), v(1., 1., 1.));
+        let at = |w: u32| mesh.weld.positions[w as usize];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+                (p, q) == (a, b) || (p, q) == (b, a)
+            })
+            .expect("the edge x = 1");
+        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+        let own: Vec<u32> = (0..faces.faces.len() as u32)
+            .filter(|&g| {
+                let r = faces.faces[g as usize];
+                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
+            })
+            .collect();
+        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        trace_swath(
+            p,
+            q,
+            (0, e),
+            &own,
+            &down,
+            &faces,
+            EPS,
+            &mut stats,
+            &mut pieces,
+        );
+        let mut receivers: Vec<u32> = pieces.iter().map(|s| s.receiver.face).collect();
+        receivers.sort_unstable();
+        receivers.dedup();
+        assert_eq!(
+            receivers,
+            (0..2 * strips).collect::<Vec<u32>>(),
+            "{stats:?}"
+        );
+        let mut covered = 0.0;
+        for piece in &pieces {
+            let (pa, pb) = (piece.a.position(), piece.b.position());
+            assert!(
+                (pa.x - 1.0).abs() < 1e-12 && (pb.x - 1.0).abs() < 1e-12,
+                "{pa} {pb}"
+            );
+            covered += (pb - pa).length();
+        }
+        assert!(
+            (covered - width * strips as f64).abs() < 1e-12,
+            "covered {covered}"
+        );
     }
 }

@@ -637,17 +637,24 @@ fn spider_soup_file_and_its_indexed_twin() {
 }
 
 #[test]
-#[ignore = "issue 6: 2 of 19,676 far points misclassified (was 3; the T-junctions and refacet failures are fixed): one on a 230-long sliver 1.6° from edge-on, see ROBUSTNESS.md; ~17 s in a test build"]
 fn cad_soup_with_zero_area_duplicate_and_nonmanifold_faces() {
     let scene = with_ground(load(&shared_scene("2CylinderEngine/2CylinderEngine.glb")));
     let opts = options(EpsilonSpec::default(), &[DVec3::new(0.3, -1.0, 0.2)]);
-    check_scene_with(
+    let (mut bake, _, _) = check_scene_with(
         &scene,
         &opts,
         "2CylinderEngine + ground",
         20_000,
         Cracks::NoBoundary,
     );
+    // The long pipe (instance 1): facets 230 long and under ε wide as the light sees them,
+    // passing through plates. Sampled densely on its own, since its area is a small part of
+    // the scene's: swath pieces must land on every facet they cross, and the intersection
+    // lines with the plates must not have gaps (1,354 of 86,792 far points were wrong).
+    bake.primitives.retain(|p| p.instance == 1);
+    let r = truth(&scene, &bake, 0, 40_000);
+    assert_eq!(r.misclassified_far, 0, "the pipe: {r:?}");
+    assert!(r.far_points > 30_000, "{r:?}");
 }
 
 /// The six meshes of 2CylinderEngine with the most zero-area faces (under 3,000 triangles
