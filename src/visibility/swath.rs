@@ -325,6 +325,17 @@ pub fn trace_swath(
     // intersection event or the end of a receiver face's segment. The swath's ends always
     // bound it.
     let edge_point = |s: f64| a + (b - a) * s;
+    // The edge's ends exactly (not a + (b − a)·1), so the swaths of two edges sharing a
+    // vertex cast the same line through it.
+    let edge_point_at = |s: f64| {
+        if s <= 0.0 {
+            a
+        } else if s >= 1.0 {
+            b
+        } else {
+            edge_point(s)
+        }
+    };
     let n_clusters = clusters.len();
     let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, events)
     for (ci, cluster) in clusters.iter().enumerate() {
@@ -464,7 +475,12 @@ pub fn trace_swath(
                     let (_, mu) = hit(&frame, seg, s)?;
                     let p0 = seg.end[0].position();
                     let p1 = seg.end[1].position();
-                    Some(TracePoint::Interior(p0 + (p1 - p0) * mu))
+                    let along_segment = p0 + (p1 - p0) * mu;
+                    Some(TracePoint::Interior(
+                        line_meets_face(family, &faces.tris[f], edge_point_at(s))
+                            .filter(|x| (*x - along_segment).length() <= eps)
+                            .unwrap_or(along_segment),
+                    ))
                 };
                 if let (Some(pa), Some(pb)) = (end(s0), end(s1)) {
                     let receiver = faces.faces[f];
@@ -505,6 +521,24 @@ pub fn trace_swath(
             stats.swaths_unlanded += 1;
         }
     }
+}
+
+/// Where the family's line through `x` meets the plane of the triangle `tri` (None when the
+/// line runs along the plane). A piece of a swath lands where its end lines meet the
+/// receiver exactly: its segment in the swath plane took the receiver's corners within ε of
+/// the plane as on it, and the piece's ends interpolated along that segment would miss, by
+/// up to ε, the same line's point on the same face where the neighbouring edge's swath ends
+/// (an extra vertex and a sliver on each side, more of them as ε grows).
+fn line_meets_face(family: &LineFamily, tri: &[DVec3; 3], x: DVec3) -> Option<DVec3> {
+    let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+    let dir = family.dir_at(x);
+    let den = n.dot(dir);
+    // Along the plane (to rounding): no single point.
+    if den.abs() <= 1e-12 * n.length() * dir.length() || !den.is_finite() {
+        return None;
+    }
+    let p = x + dir * (n.dot(tri[0] - x) / den);
+    p.is_finite().then_some(p)
 }
 
 /// Is every line of the swath (every s in [0, 1]) stopped by an occluder segment before it
@@ -984,5 +1018,63 @@ mod tests {
         receivers.dedup();
         let sheet_face = |face| FaceRef { instance: 1, face };
         assert_eq!(receivers, vec![sheet_face(0), sheet_face(2)], "{stats:?}");
+    }
+
+    /// An open triangle at y = 1 over one ground triangle, sun straight down; one ground
+    /// corner lies ε/2 off the swath plane of the edge A–V, so that swath's segment on the
+    /// ground runs through the corner (taken as on the plane), tilted. The pieces of the
+    /// swaths of A–V and V–B both end on the shadow of their common vertex V, and must end
+    /// at the same point, V's exact shadow: else refacet gets two vertices ~ε/5 apart and
+    /// slivers between them (the dense grass's output grew with ε by this).
+    #[test]
+    fn swaths_through_a_common_vertex_end_at_its_exact_shadow() {
+        let v = DVec3::new;
+        let (a, vv, b) = (v(0., 1., 0.), v(0.5, 1., 1.), v(1., 1., 0.3));
+        // The ground line of A–V is z = 2x; off it (in the ground) along (2, −1)/√5.
+        let off = v(2., 0., -1.) * (0.5 * EPS / 5f64.sqrt());
+        let ground = [v(-1., 0., -2.) + off, v(4., 0., -2.), v(0., 0., 5.)];
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&[a, vv, b], &[[0, 1, 2]], 0.0),
+                prepare_instance(&ground, &[[0, 2, 1]], 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
+        let mesh = &prepared.instances[0];
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        let at = |w: u32| mesh.weld.positions[w as usize];
+        let shadow = v(0.5, 0., 1.);
+        let mut ends_at_v = Vec::new();
+        for (p, q) in [(a, vv), (vv, b)] {
+            let e = (0..mesh.topology.edges.len() as u32)
+                .find(|&e| {
+                    let [x, y] = mesh.topology.edges[e as usize].v.map(at);
+                    (x, y) == (p, q) || (x, y) == (q, p)
+                })
+                .expect("the edge");
+            let [x, y] = mesh.topology.edges[e as usize].v.map(at);
+            let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
+            trace_swath(
+                x,
+                y,
+                (0, e),
+                &[0],
+                &down,
+                &faces,
+                EPS,
+                &mut stats,
+                &mut pieces,
+            );
+            assert_eq!(pieces.len(), 1, "{stats:?}");
+            let end = [&pieces[0].a, &pieces[0].b]
+                .map(|t| t.position())
+                .into_iter()
+                .min_by(|m, n| (*m - shadow).length().total_cmp(&(*n - shadow).length()))
+                .expect("two ends");
+            ends_at_v.push(end);
+        }
+        assert_eq!(ends_at_v[0], ends_at_v[1]);
+        assert!((ends_at_v[0] - shadow).length() <= 1e-12, "{ends_at_v:?}");
     }
 }

@@ -501,7 +501,6 @@ fn dense_grass_is_exact_away_from_boundaries() {
 }
 
 #[test]
-#[ignore = "issue 6: grass_large + ground, sun (0.3, −1, 0.2): 824 → 832 triangles from ε_rel 1e-4 to 1e-3 (0 far wrong at both); monotone on each branch alone (farwrong 854 / 848 / 766), not after merging it with the swath-joining and order-invariance fixes"]
 fn dense_grass_output_does_not_grow_with_eps() {
     grass(true, true);
 }
