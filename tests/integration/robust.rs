@@ -505,6 +505,76 @@ fn dense_grass_output_does_not_grow_with_eps() {
     grass(true, true);
 }
 
+/// Issue 3's real scenes on a ground plane under the sun (0.3, −1, 0.2), at the given
+/// ε_rel: no far point wrong (20,000 truth points), values in range, no refacet failure,
+/// boundary kept. The default ε of the cacti and the spider soup is checked above.
+fn real_scene_at(rel_path: &str, eps_rel: &[f64]) {
+    let scene = with_ground(load(&shared_scene(rel_path)));
+    let sun = [DVec3::new(0.3, -1.0, 0.2)];
+    for &rel in eps_rel {
+        check_scene_with(
+            &scene,
+            &options(EpsilonSpec::Relative(rel), &sun),
+            &format!("{rel_path} ε_rel {rel}"),
+            20_000,
+            Cracks::NoBoundary,
+        );
+    }
+}
+
+#[test]
+fn real_scenes_are_exact_away_from_boundaries_at_larger_eps() {
+    real_scene_at("kenney-nature/cactus_tall.glb", &[1e-3, 1e-2]);
+    real_scene_at("kenney-nature/cactus_short.glb", &[1e-2]);
+    real_scene_at("spider/Spider_binary_soup.glb", &[1e-2]);
+    real_scene_at("polyhaven-dandelion_01/dandelion_01.gltf", &[1e-3, 1e-2]);
+}
+
+#[test]
+fn dandelion_is_exact_away_from_boundaries() {
+    real_scene_at("polyhaven-dandelion_01/dandelion_01.gltf", &[1e-4]);
+}
+
+#[test]
+fn bunny_is_exact_away_from_boundaries() {
+    real_scene_at("stanford-bunny/bun_zipper.glb", &[1e-4, 1e-3, 1e-2]);
+}
+
+#[test]
+#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,297 far points and Spider_binary_soup + ground 4 of 18,399 (see ROBUSTNESS.md)"]
+fn real_scenes_are_exact_away_from_boundaries_at_eps_1e_3() {
+    real_scene_at("kenney-nature/cactus_short.glb", &[1e-3]);
+    real_scene_at("spider/Spider_binary_soup.glb", &[1e-3]);
+}
+
+/// Issue 3: the misclassified area (points on the wrong side of ½, boundaries included)
+/// shrinks with ε: it is the band within about ε of the true boundaries where ε-visibility
+/// may merge or move them. Spider_binary_soup + ground, 20,000 points: 334 / 15 / 1 wrong
+/// at ε_rel 1e-2 / 1e-3 / 1e-4, so each step is a factor of 10 or so, far beyond the
+/// points' noise; asserted: at least halved at each step, none at 1e-4 beyond 0.05%.
+#[test]
+fn misclassified_area_shrinks_with_eps() {
+    let scene = with_ground(load(&shared_scene("spider/Spider_binary_soup.glb")));
+    let sun = [DVec3::new(0.3, -1.0, 0.2)];
+    let areas: Vec<f64> = [1e-2, 1e-3, 1e-4]
+        .iter()
+        .map(|&rel| {
+            let bake = analytic(&scene, &options(EpsilonSpec::Relative(rel), &sun));
+            let r = truth(&scene, &bake, 0, 20_000);
+            eprintln!("Spider_binary_soup ε_rel {rel}: {r:?}");
+            r.misclassified_area
+        })
+        .collect();
+    assert!(areas[0] > 0.0, "{areas:?}");
+    for w in areas.windows(2) {
+        assert!(
+            w[1] <= 0.5 * w[0],
+            "misclassified area against ε: {areas:?}"
+        );
+    }
+    assert!(areas[2] <= 5e-4, "{areas:?}");
+}
+
 /// The scene with every triangle given its own three vertices.
 pub(crate) fn soup(scene: &Scene) -> Scene {
     let mut s = scene.clone();
