@@ -127,6 +127,14 @@ pub struct VisibilityStats {
     pub intersection_segments: u64,
     /// Emitter corners of area lights whose EV events were traced ([`area`]).
     pub emitter_corners: u64,
+    /// Emitter edges of area lights whose VE events were traced ([`area`]).
+    pub emitter_edges: u64,
+    /// Occluder vertices tested against emitter edges for VE wedges.
+    pub vertices_tested: u64,
+    /// VE wedges traced: an occluder vertex that some line from an emitter edge grazes.
+    pub ve_wedges: u64,
+    /// Discontinuity segments from VE wedges (also in `discontinuity_segments`).
+    pub ve_segments: u64,
 }
 
 impl AddAssign for VisibilityStats {
@@ -158,6 +166,10 @@ impl AddAssign for VisibilityStats {
         self.collinear_pieces_merged += o.collinear_pieces_merged;
         self.intersection_segments += o.intersection_segments;
         self.emitter_corners += o.emitter_corners;
+        self.emitter_edges += o.emitter_edges;
+        self.vertices_tested += o.vertices_tested;
+        self.ve_wedges += o.ve_wedges;
+        self.ve_segments += o.ve_segments;
     }
 }
 

@@ -14,7 +14,9 @@ use glam::{DVec2, DVec3};
 
 use super::family::LineFamily;
 use super::fatray::{self, Element, FatRay};
-use super::{FaceRef, SceneFaces, TracePoint, VisibilityStats};
+use super::silhouette::{classify_vertex, VertexRole};
+use super::{FaceRef, SceneFaces, SwathRegion, TracePoint, VisibilityStats};
+use crate::geom::Aabb;
 
 /// A segment of a face inside the swath plane.
 struct PlaneSegment {
@@ -25,6 +27,28 @@ struct PlaneSegment {
     s_range: [f64; 2],
 }
 
+/// The lines of a swath besides the points of the segment `a`–`b` that parameterise them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SwathLines {
+    /// A hard light's family (or an emitter corner's, [`super::area`]) through the points of
+    /// an occluder edge: the lines leave the light, meet the edge and land beyond it (EV).
+    Light(LineFamily),
+    /// The lines from the points of an emitter edge through an occluder vertex: they leave
+    /// the emitter, meet the vertex and land beyond it (VE, [`super::area`]).
+    ThroughVertex(DVec3),
+}
+
+/// How the lines of a swath run in its 2-D frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pencil {
+    /// Parallel lines of this 2-D direction, from their point on the edge.
+    Parallel(DVec2),
+    /// Lines from the origin (a point light) through the edge's points.
+    FromOrigin,
+    /// Lines from the edge's points through the origin (a vertex).
+    ThroughOrigin,
+}
+
 /// The swath's frame: 2-D coordinates in the plane through the edge and the lines.
 struct SwathFrame {
     origin: DVec3,
@@ -33,8 +57,7 @@ struct SwathFrame {
     w: DVec3,
     a2: DVec2,
     b2: DVec2,
-    /// Parallel family: the lines' 2-D direction.
-    parallel_dir: Option<DVec2>,
+    pencil: Pencil,
 }
 
 fn cross(a: DVec2, b: DVec2) -> f64 {
@@ -42,18 +65,23 @@ fn cross(a: DVec2, b: DVec2) -> f64 {
 }
 
 impl SwathFrame {
-    fn new(a: DVec3, b: DVec3, family: &LineFamily) -> Option<SwathFrame> {
-        let (origin, normal) = match *family {
-            LineFamily::Parallel { dir } => (a, (b - a).cross(dir)),
-            LineFamily::Point { pos } => (pos, (a - pos).cross(b - pos)),
+    fn new(a: DVec3, b: DVec3, lines: &SwathLines) -> Option<SwathFrame> {
+        let (origin, normal) = match *lines {
+            SwathLines::Light(LineFamily::Parallel { dir }) => (a, (b - a).cross(dir)),
+            SwathLines::Light(LineFamily::Point { pos }) | SwathLines::ThroughVertex(pos) => {
+                (pos, (a - pos).cross(b - pos))
+            }
         };
         let normal = normal.try_normalize()?;
         let u = (b - a).try_normalize()?;
         let w = normal.cross(u);
         let to2 = |x: DVec3| DVec2::new((x - origin).dot(u), (x - origin).dot(w));
-        let parallel_dir = match *family {
-            LineFamily::Parallel { dir } => Some(DVec2::new(dir.dot(u), dir.dot(w))),
-            LineFamily::Point { .. } => None,
+        let pencil = match *lines {
+            SwathLines::Light(LineFamily::Parallel { dir }) => {
+                Pencil::Parallel(DVec2::new(dir.dot(u), dir.dot(w)))
+            }
+            SwathLines::Light(LineFamily::Point { .. }) => Pencil::FromOrigin,
+            SwathLines::ThroughVertex(_) => Pencil::ThroughOrigin,
         };
         Some(SwathFrame {
             origin,
@@ -62,27 +90,44 @@ impl SwathFrame {
             w,
             a2: to2(a),
             b2: to2(b),
-            parallel_dir,
+            pencil,
         })
+    }
+
+    fn parallel_dir(&self) -> Option<DVec2> {
+        match self.pencil {
+            Pencil::Parallel(d) => Some(d),
+            Pencil::FromOrigin | Pencil::ThroughOrigin => None,
+        }
     }
 
     fn to_2d(&self, x: DVec3) -> DVec2 {
         DVec2::new((x - self.origin).dot(self.u), (x - self.origin).dot(self.w))
     }
 
+    fn to_3d(&self, d: DVec2) -> DVec3 {
+        self.u * d.x + self.w * d.y
+    }
+
     fn dist(&self, x: DVec3) -> f64 {
         self.normal.dot(x - self.origin)
     }
 
-    /// The point of the edge at line parameter s, and the direction of the line there.
+    /// The point of line(s) at τ = 0 (on the edge, or the vertex) and its direction of
+    /// travel, scaled so that the lines' source (the light, or the edge) is at τ = −1.
     fn line(&self, s: f64) -> (DVec2, DVec2) {
         let e = self.a2 + (self.b2 - self.a2) * s;
-        (e, self.parallel_dir.unwrap_or(e))
+        match self.pencil {
+            Pencil::Parallel(d) => (e, d),
+            Pencil::FromOrigin => (e, e),
+            Pencil::ThroughOrigin => (DVec2::ZERO, -e),
+        }
     }
 
     /// The line parameter s of the family's line through `x` (None if undefined).
     fn s_of(&self, x: DVec2) -> Option<f64> {
-        let dir = self.parallel_dir.unwrap_or(x);
+        // Through the origin either way: the line through x and the origin.
+        let dir = self.parallel_dir().unwrap_or(x);
         let den = cross(self.b2 - self.a2, dir);
         if den == 0.0 || !den.is_finite() {
             return None;
@@ -92,10 +137,7 @@ impl SwathFrame {
 
     /// World distance along the line per unit of τ at s.
     fn tau_scale(&self, s: f64) -> f64 {
-        match self.parallel_dir {
-            Some(d) => d.length(),
-            None => self.line(s).0.length(),
-        }
+        self.line(s).1.length()
     }
 }
 
@@ -160,27 +202,153 @@ pub fn trace_swath(
     out: &mut Vec<SwathPiece>,
 ) {
     let (instance, edge_id) = edge;
-    let mut ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
-    // The swath runs from the edge's lexicographically smaller end, so its events cluster
-    // (greedily, by s) and cut alike whichever end has the lower vertex id (soup and
+    let ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
+    let generator = Generator {
+        a,
+        b,
+        lines: SwathLines::Light(*family),
+        native: Element::Edge {
+            instance,
+            edge: edge_id,
+        },
+        end_natives: ends.map(|vertex| Some(Element::Vertex { instance, vertex })),
+        own,
+        vertex_wedges: &[],
+    };
+    trace(&generator, faces, eps, stats, out);
+}
+
+/// Processes the VE wedge of emitter edge `a`–`b` and occluder vertex `vertex` (its
+/// instance, welded id and position): the lines from the edge's points through the vertex,
+/// beyond it. `own` are the vertex's faces (global ids, excluded from the plane's
+/// segments) and `wedges` their other two corners each: a line along which they close a
+/// full turn around the vertex enters the surface there and bounds nothing (the vertex
+/// test). The lines through the edge's ends (VV lines) bound the wedge; inside, it is cut
+/// by the lines through the vertex and an occluder edge crossing its plane (VEE) and where
+/// the vertex test changes (the lines along the vertex's own faces). Pushes the validated
+/// pieces.
+#[allow(clippy::too_many_arguments)]
+pub fn trace_vertex_wedge(
+    a: DVec3,
+    b: DVec3,
+    vertex: (u32, u32, DVec3),
+    own: &[u32],
+    wedges: &[[DVec3; 2]],
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<SwathPiece>,
+) {
+    let (instance, v, pos) = vertex;
+    let generator = Generator {
+        a,
+        b,
+        lines: SwathLines::ThroughVertex(pos),
+        native: Element::Vertex {
+            instance,
+            vertex: v,
+        },
+        // The emitter's corners are not scene elements: the wedge's ends are its bounds.
+        end_natives: [None, None],
+        own,
+        vertex_wedges: wedges,
+    };
+    trace(&generator, faces, eps, stats, out);
+}
+
+/// A swath's generator: the segment `a`–`b` its lines are parameterised along (s = 0 at
+/// `a`), how they run ([`SwathLines`]), the scene element all of them meet (`native`: the
+/// occluder edge of an EV swath, the vertex of a VE wedge), the native generators of the
+/// lines through `a` and `b` besides it (`None`: no scene element, always a bound), the
+/// faces excluded from the plane's segments, and for a wedge the vertex's face corners.
+struct Generator<'a> {
+    a: DVec3,
+    b: DVec3,
+    lines: SwathLines,
+    native: Element,
+    end_natives: [Option<Element>; 2],
+    own: &'a [u32],
+    vertex_wedges: &'a [[DVec3; 2]],
+}
+
+impl Generator<'_> {
+    /// The fat ray of the line at the point `p` of the segment, from the lines' source.
+    fn ray(&self, p: DVec3, reach: f64, eps: f64) -> Option<FatRay> {
+        match self.lines {
+            SwathLines::Light(family) => FatRay::from_light(&family, p, reach, eps),
+            SwathLines::ThroughVertex(v) => {
+                FatRay::from_light(&LineFamily::Point { pos: p }, v, reach, eps)
+            }
+        }
+    }
+}
+
+/// The query regions of a swath, in order: the part between the lines' source and the
+/// generator (which may hide the whole generator from the source), then the part beyond it.
+/// Together they hold every face the swath's lines can meet.
+fn query_parts(
+    gen: &Generator,
+    frame: &SwathFrame,
+    faces: &SceneFaces,
+    eps: f64,
+) -> [SwathRegion; 2] {
+    let (a, b) = (gen.a, gen.b);
+    match gen.lines {
+        SwathLines::Light(family) => {
+            let region = faces.swath_region(a, b, &family, &frame.normal, &frame.origin, eps);
+            let travel = frame.w * frame.w.dot(family.dir_at((a + b) * 0.5)).signum();
+            [region.side(-travel, a), region.side(travel, a)]
+        }
+        SwathLines::ThroughVertex(v) => {
+            // The triangle from the edge to the vertex, and its mirror cone beyond the
+            // vertex: the two wedges of the lines through v between the rays to a and b.
+            let family = LineFamily::Point { pos: v };
+            let region = faces.swath_region(a, b, &family, &frame.normal, &frame.origin, eps);
+            let near = SwathRegion {
+                bounds: Aabb::from_points(&[v, a, b]).inflated(eps),
+                ..region
+            };
+            let far_of = |x: DVec3| v + (v - x) * (faces.diagonal / (v - x).length().max(eps));
+            let [(ma, pa), (mb, pb)] = region.half_spaces;
+            let far = SwathRegion {
+                bounds: Aabb::from_points(&[v, far_of(a), far_of(b)]).inflated(eps),
+                half_spaces: [(-ma, pa), (-mb, pb)],
+                ..region
+            };
+            [near, far]
+        }
+    }
+}
+
+/// Traces the swath of `gen`: the faces crossing its plane, its candidate ESLs cast and
+/// clustered, each piece between two kept ESLs validated by its midline.
+fn trace(
+    gen: &Generator,
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<SwathPiece>,
+) {
+    let own = gen.own;
+    // The swath runs from the segment's lexicographically smaller end, so its events
+    // cluster (greedily, by s) and cut alike whichever end has the lower vertex id (soup and
     // indexed twins number their vertices differently).
     let lex = |p: DVec3| [p.x, p.y, p.z];
-    let (a, b) = if lex(b) < lex(a) {
-        ends.swap(0, 1);
-        (b, a)
+    let mut end_natives = gen.end_natives;
+    let (a, b) = if lex(gen.b) < lex(gen.a) {
+        end_natives.swap(0, 1);
+        (gen.b, gen.a)
     } else {
-        (a, b)
+        (gen.a, gen.b)
     };
-    let Some(frame) = SwathFrame::new(a, b, family) else {
+    let gen = &Generator { a, b, ..*gen };
+    let Some(frame) = SwathFrame::new(a, b, &gen.lines) else {
         return;
     };
-    // 1. Faces crossing the swath plane within the pencil of lines through the edge: first
-    // those on the light's side of the edge, which may hide the whole edge from the light
-    // (then nothing lands and the far side need not be looked at), then the far side. The
-    // two parts together are exactly the whole region's faces.
-    let region = faces.swath_region(a, b, family, &frame.normal, &frame.origin, eps);
-    let travel = frame.w * frame.w.dot(family.dir_at((a + b) * 0.5)).signum();
-    let parts = [region.side(-travel, a), region.side(travel, a)];
+    // 1. Faces crossing the swath plane within the pencil of lines: first those between
+    // the source and the generator, which may hide the whole generator from the source
+    // (then nothing lands and the far side need not be looked at), then the far side.
+    let parts = query_parts(gen, &frame, faces, eps);
     let mut seen: Vec<u32> = Vec::new();
     let mut segments: Vec<PlaneSegment> = Vec::new();
     for (p, part) in parts.iter().enumerate() {
@@ -194,11 +362,9 @@ pub fn trace_swath(
             },
         );
         found.sort_unstable();
-        segments.extend(
-            found
-                .iter()
-                .filter_map(|&f| plane_segment(&frame, faces, f, eps, stats)),
-        );
+        for &f in &found {
+            plane_segments(&frame, faces, f, eps, stats, &mut segments);
+        }
         if p + 1 == parts.len() {
             break;
         }
@@ -216,36 +382,48 @@ pub fn trace_swath(
     // 2. Candidate ESLs along the edge: the lines through its ends, through segment
     // endpoints (native generators: the edge and the endpoint's vertex or edge) and through
     // crossings (intersection lines).
-    let edge_el = Element::Edge {
-        instance,
-        edge: edge_id,
-    };
-    let mut events: Vec<Event> = vec![
-        Event {
-            s: 0.0,
-            native: Some(Element::Vertex {
-                instance,
-                vertex: ends[0],
-            }),
+    let edge_el = gen.native;
+    let mut events: Vec<Event> = end_natives
+        .iter()
+        .zip([0.0, 1.0])
+        .map(|(&native, s)| Event {
+            s,
+            native,
             receiver_border: false,
             at: None,
-        },
-        Event {
-            s: 1.0,
-            native: Some(Element::Vertex {
-                instance,
-                vertex: ends[1],
-            }),
-            receiver_border: false,
-            at: None,
-        },
-    ];
+        })
+        .collect();
     let edge_2d = PlaneSegment {
         face: u32::MAX,
         q: [frame.a2, frame.b2],
         end: [TracePoint::Interior(a), TracePoint::Interior(b)],
         s_range: [0.0, 1.0],
     };
+    // A wedge: where a line runs along one of the vertex's own faces, the vertex test may
+    // change (the line grazes the surface on one side, enters it on the other): a cut.
+    for [p, q] in gen.vertex_wedges {
+        let (dp, dq) = (frame.dist(*p), frame.dist(*q));
+        let along = if dp.abs() <= eps {
+            Some(*p)
+        } else if dq.abs() <= eps {
+            Some(*q)
+        } else if (dp > 0.0) != (dq > 0.0) {
+            Some(*p + (*q - *p) * (dp / (dp - dq)))
+        } else {
+            None
+        };
+        if let Some(s) = along
+            .and_then(|x| frame.s_of(frame.to_2d(x)))
+            .filter(|s| *s > 0.0 && *s < 1.0)
+        {
+            events.push(Event {
+                s,
+                native: None,
+                receiver_border: false,
+                at: None,
+            });
+        }
+    }
     for seg in &segments {
         for e in 0..2 {
             let s = seg.s_of_end(e, &frame);
@@ -260,7 +438,11 @@ pub fn trace_swath(
         }
         // A face piercing the edge itself (interpenetrating parts): on one side of the
         // crossing it is beyond the edge, on the other it hides it.
-        if let Some(x) = proper_crossing(seg, &edge_2d, eps) {
+        // (A wedge's generator is a vertex, whose own faces are excluded.)
+        let pierces_edge = matches!(gen.lines, SwathLines::Light(_))
+            .then(|| proper_crossing(seg, &edge_2d, eps))
+            .flatten();
+        if let Some(x) = pierces_edge {
             if let Some(s) = frame.s_of(x).filter(|s| *s > 0.0 && *s < 1.0) {
                 events.push(Event {
                     s,
@@ -303,7 +485,7 @@ pub fn trace_swath(
     events.sort_by(|x, y| x.s.total_cmp(&y.s).then(x.native.cmp(&y.native)));
     // Lines closer than ε over the shaft are one line (the topological criterion): along the
     // edge, ε across the lines is this much s.
-    let across = match frame.parallel_dir {
+    let across = match frame.parallel_dir() {
         Some(d) => cross(frame.b2 - frame.a2, d).abs(),
         None => {
             let far = faces.diagonal / frame.a2.length().min(frame.b2.length()).max(eps);
@@ -347,8 +529,7 @@ pub fn trace_swath(
                 stats.esls_hidden_in_plane += 1;
                 continue;
             }
-            let Some(ray) = FatRay::from_light(family, edge_point(ev.s), faces.diagonal, eps)
-            else {
+            let Some(ray) = gen.ray(edge_point(ev.s), faces.diagonal, eps) else {
                 // No line (the edge point is at a point light): kept as it is.
                 stats.esls += 1;
                 unconditional = true;
@@ -412,7 +593,7 @@ pub fn trace_swath(
             };
             let along = tau * scale;
             // Behind a point light: not between it and anything.
-            if frame.parallel_dir.is_none() && tau <= -1.0 {
+            if frame.parallel_dir().is_none() && tau <= -1.0 {
                 continue;
             }
             if along < -eps {
@@ -423,6 +604,11 @@ pub fn trace_swath(
             } else {
                 hits.push((along, k));
             }
+        }
+        if let SwathLines::ThroughVertex(v) = gen.lines {
+            // The midline enters the surface at the vertex: no event along this piece.
+            let dir = frame.to_3d(frame.line(sm).1);
+            blocked |= classify_vertex(v, gen.vertex_wedges, dir) == VertexRole::Blocker;
         }
         stats.midlines_cast += 1;
         if blocked {
@@ -526,7 +712,7 @@ fn hidden_from_light(
     let edge = frame.b2 - frame.a2;
     // Point light: world distance along a line per unit τ is |e(s)| ≥ the light's distance
     // to the edge's line.
-    let scale_min = match frame.parallel_dir {
+    let scale_min = match frame.parallel_dir() {
         Some(d) => d.length(),
         None => cross(edge, frame.a2).abs() / edge.length(),
     };
@@ -547,7 +733,7 @@ fn hidden_from_light(
         }
         let sv = seg.q[1] - seg.q[0];
         // τ(s) = N(s) / D(s), N and D affine in s.
-        let n_at = |s: f64| cross(seg.q[0] - (frame.a2 + edge * s), sv);
+        let n_at = |s: f64| cross(seg.q[0] - frame.line(s).0, sv);
         let d_at = |s: f64| cross(frame.line(s).1, sv);
         let (d_lo, d_hi) = (d_at(lo), d_at(hi));
         let well_posed =
@@ -577,7 +763,7 @@ fn hidden_from_light(
         if !keep(tau_max, 1.0) {
             continue;
         }
-        if frame.parallel_dir.is_none() && !keep(tau_min, -1.0) {
+        if frame.parallel_dir().is_none() && !keep(tau_min, -1.0) {
             continue;
         }
         if lo <= hi {
@@ -630,7 +816,7 @@ fn hidden_in_plane(
             return false;
         };
         // Behind a point light: not between it and anything.
-        if frame.parallel_dir.is_none() && tau <= -1.0 {
+        if frame.parallel_dir().is_none() && tau <= -1.0 {
             return false;
         }
         (tau - tau_native) * scale < -eps
@@ -743,25 +929,59 @@ fn plane_segment(
     if ends.len() != 2 {
         return None;
     }
-    let mut q = [
+    let q = [
         frame.to_2d(ends[0].position()),
         frame.to_2d(ends[1].position()),
     ];
     if q[0] == q[1] {
         return None;
     }
-    // A point light's lines through the edge leave it forwards only: they lie in the
-    // half-plane beyond the line through the light parallel to the edge (where the line
-    // parameter s is continuous; across that line it jumps through infinity). Keep the part
-    // of the segment inside it.
-    if frame.parallel_dir.is_none() {
-        let e = frame.b2 - frame.a2;
-        let sigma = cross(e, frame.a2).signum() / e.length();
-        let front = |x: DVec2| sigma * cross(e, x);
+    let [e0, e1]: [TracePoint; 2] = ends.try_into().ok()?;
+    Some(PlaneSegment {
+        face: f,
+        q,
+        end: [e0, e1],
+        s_range: [f64::NAN; 2],
+    })
+}
+
+/// The segments face `f` leaves in the swath plane where the swath's lines run (see
+/// [`plane_segment`]), with their ranges of s, appended to `out`. Lines through a point
+/// (the light, or a wedge's vertex) have a parameter s that jumps through infinity across
+/// the line through that point parallel to the edge: a point light's lines lie beyond it
+/// (the part behind is dropped), a wedge's lines on both sides (the part between the
+/// emitter edge and the vertex, which may block, and the part beyond the vertex, where they
+/// land), so a face crossing it leaves one segment on each side.
+fn plane_segments(
+    frame: &SwathFrame,
+    faces: &SceneFaces,
+    f: u32,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<PlaneSegment>,
+) {
+    let Some(seg) = plane_segment(frame, faces, f, eps, stats) else {
+        return;
+    };
+    let sides: &[f64] = match frame.pencil {
+        Pencil::Parallel(_) => {
+            push_with_range(frame, seg, out);
+            return;
+        }
+        Pencil::FromOrigin => &[1.0],
+        Pencil::ThroughOrigin => &[1.0, -1.0],
+    };
+    let e = frame.b2 - frame.a2;
+    let sigma = cross(e, frame.a2).signum() / e.length();
+    let min_front = eps.max(1e-12 * (frame.a2.length() + frame.b2.length()));
+    for &side in sides {
+        // Positive on the edge's side of the line through the origin (side 1), on the
+        // other for side −1.
+        let front = |x: DVec2| side * sigma * cross(e, x);
+        let (mut q, mut ends) = (seg.q, seg.end.clone());
         let (f0, f1) = (front(q[0]), front(q[1]));
-        let min_front = eps.max(1e-12 * (frame.a2.length() + frame.b2.length()));
         if f0 <= min_front && f1 <= min_front {
-            return None;
+            continue;
         }
         if f0 <= min_front || f1 <= min_front {
             let (behind, ahead) = if f0 <= min_front { (0, 1) } else { (1, 0) };
@@ -771,23 +991,32 @@ fn plane_segment(
             q[behind] = q[ahead] + (q[behind] - q[ahead]) * t;
             ends[behind] = TracePoint::Interior(p3);
         }
+        push_with_range(
+            frame,
+            PlaneSegment {
+                face: f,
+                q,
+                end: ends,
+                s_range: [f64::NAN; 2],
+            },
+            out,
+        );
     }
-    let s0 = frame.s_of(q[0])?;
-    let s1 = frame.s_of(q[1])?;
+}
+
+/// Appends `seg` with its range of s, if that meets [0, 1].
+fn push_with_range(frame: &SwathFrame, mut seg: PlaneSegment, out: &mut Vec<PlaneSegment>) {
+    let (Some(s0), Some(s1)) = (frame.s_of(seg.q[0]), frame.s_of(seg.q[1])) else {
+        return;
+    };
     if !(s0.is_finite() && s1.is_finite()) {
-        return None;
+        return;
     }
-    let s_range = [s0.min(s1), s0.max(s1)];
-    if s_range[1] < 0.0 || s_range[0] > 1.0 {
-        return None;
+    seg.s_range = [s0.min(s1), s0.max(s1)];
+    if seg.s_range[1] < 0.0 || seg.s_range[0] > 1.0 {
+        return;
     }
-    let [e0, e1]: [TracePoint; 2] = ends.try_into().ok()?;
-    Some(PlaneSegment {
-        face: f,
-        q,
-        end: [e0, e1],
-        s_range,
-    })
+    out.push(seg);
 }
 
 #[cfg(test)]
