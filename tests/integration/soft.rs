@@ -189,9 +189,9 @@ fn soft_light_options_report_bad_values() {
 
 #[test]
 fn area_events_split_the_ground_along_each_corners_shadow() {
-    // The rect fixture with `--area-events`: the EV events of the light's 4 corners are
-    // traced and land as segments; the output stays valid, crack-free and in range, and
-    // its error stays within the tolerance.
+    // The rect fixture with `--area-events`: the EV events of the light's 4 corners and
+    // the VE wedges of its 4 edges are traced and land as segments; the output stays
+    // valid, crack-free and in range, and its error stays within the tolerance.
     let path = fixture("rect_light_over_plane.glb");
     let scene = epsbake::scene::load(&path).expect("load");
     let with = BakeOptions {
@@ -201,27 +201,41 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     let bake = epsbake::bake(&scene, &with, &NoProgress).expect("bake");
     let v = bake.analytic.expect("analytic stats").visibility;
     assert_eq!(v.emitter_corners, 4);
+    assert_eq!(v.emitter_edges, 4);
     assert!(v.discontinuity_segments > 0 && v.swaths > 0, "{v:?}");
+    assert!(v.ve_wedges > 0 && v.ve_segments > 0, "{v:?}");
+    assert!(v.ve_segments < v.discontinuity_segments, "{v:?}");
     let plain = epsbake::bake(&scene, &analytic(0.04), &NoProgress).expect("bake");
     let plain_v = plain.analytic.expect("analytic stats").visibility;
     assert_eq!(plain_v.emitter_corners, 0);
+    assert_eq!(plain_v.ve_wedges, 0);
     assert_eq!(plain_v.discontinuity_segments, 0);
     let (err, _) = mean_error(&path, &with, 3000, 1024);
     assert!(err <= 0.04, "mean error {err}");
 
     let dir = tempdir();
     let out = dir.path().join("events.glb");
-    epsbake_ok(&[
-        "bake",
-        s(&path),
-        "-o",
-        s(&out),
-        "--area-events",
-        "--tolerance",
-        "0.04",
-        "-q",
-    ]);
+    let one_thread = dir.path().join("events_t1.glb");
+    for (o, threads) in [(&out, "2"), (&one_thread, "1")] {
+        epsbake_ok(&[
+            "bake",
+            s(&path),
+            "-o",
+            s(o),
+            "--area-events",
+            "--tolerance",
+            "0.04",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+    }
     assert_valid(&[&out]);
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&one_thread).unwrap(),
+        "the output depends on the thread count"
+    );
     let (bi, ni, _) = open_edges(&path);
     let (bo, no, _) = open_edges(&out);
     assert!(
