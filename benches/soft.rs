@@ -10,7 +10,9 @@
 //! `EPSBAKE_BENCH_QUICK=1`: one run of the rect fixture with fewer truth rays (CI smoke run);
 //! `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT;
 //! `EPSBAKE_BENCH_MAX_SUBDIVIDE=K`: the sampled baseline stops at `--subdivide K` at most
-//! (the bunny's K=3 alone takes many minutes).
+//! (the bunny's K=3 alone takes many minutes);
+//! `EPSBAKE_BENCH_AREA_EVENTS=ev|all`: the analytic bakes with `--area-events`, the EV
+//! events alone (`ev`) or with the VE wedges (`all`).
 
 mod common;
 
@@ -190,6 +192,11 @@ fn main() {
             ..Default::default()
         };
         (case.setup)(&scene, &mut opts);
+        match std::env::var("EPSBAKE_BENCH_AREA_EVENTS").as_deref() {
+            Ok("ev") => (opts.area_events, opts.area_wedges) = (true, false),
+            Ok("all") => opts.area_events = true,
+            _ => {}
+        }
         let mut best_error = f64::INFINITY;
         let mut best_tris = 0;
         let mut best_time = 0.0;
@@ -216,6 +223,8 @@ fn main() {
                 "input_triangles": input, "time_s": time, "visibility_s": stats.visibility_s,
                 "refacet_shade_s": stats.refacet_shade_s, "output_triangles": tris,
                 "evaluations": stats.refine.evaluations, "refine_depth": stats.refine.depth,
+                "event_segments": stats.visibility.discontinuity_segments,
+                "ve_segments": stats.visibility.ve_segments,
                 "mean_abs_error": err, "lights": bake.lights.len()});
             if json {
                 println!("{row}");

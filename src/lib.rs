@@ -90,9 +90,12 @@ pub struct BakeOptions {
     pub emissive_lights: bool,
     /// `--tolerance`: largest interpolation error of soft shadows (analytic bake).
     pub tolerance: f64,
-    /// `--area-events`: split receivers along the EV events of polygonal area lights before
-    /// shading them (analytic bake; [`visibility::area`]).
+    /// `--area-events`: split receivers along the EV events and VE wedges of polygonal
+    /// area lights before shading them (analytic bake; [`visibility::area`]).
     pub area_events: bool,
+    /// With `area_events`: also the VE wedges of the emitters' edges (default true; false
+    /// leaves the EV events alone, to measure what the wedges add).
+    pub area_wedges: bool,
 }
 
 impl Default for BakeOptions {
@@ -114,6 +117,7 @@ impl Default for BakeOptions {
             emissive_lights: false,
             tolerance: Tolerance::DEFAULT_SHADE,
             area_events: false,
+            area_wedges: true,
         }
     }
 }
@@ -235,7 +239,11 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
             occluder_bvh,
             &tolerance,
             opts.sampled.samples,
-            opts.area_events,
+            match (opts.area_events, opts.area_wedges) {
+                (false, _) => visibility::area::AreaEvents::Off,
+                (true, false) => visibility::area::AreaEvents::Corners,
+                (true, true) => visibility::area::AreaEvents::CornersAndEdges,
+            },
             progress,
         );
         return Ok(Bake {

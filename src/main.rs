@@ -289,8 +289,8 @@ struct BakeArgs {
     /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
     #[arg(long, value_name = "T", default_value_t = 0.01)]
     tolerance: f64,
-    /// Analytic, area lights: first split the receivers along the EV events of emitters with
-    /// at most 8 corners (rects, emissive quads), then shade and refine.
+    /// Analytic, area lights: first split the receivers along the EV events and VE wedges of
+    /// emitters with at most 8 corners (rects, emissive quads), then shade and refine.
     #[arg(long)]
     area_events: bool,
     /// Bake method.

@@ -105,7 +105,7 @@ pub fn bake_analytic(
     occluders: impl FnOnce() -> Bvh,
     tolerance: &Tolerance,
     area_samples: u32,
-    area_events: bool,
+    area_events: visibility::area::AreaEvents,
     progress: &dyn Progress,
 ) -> (Vec<BakedPrimitive>, AnalyticStats) {
     let t0 = std::time::Instant::now();
@@ -117,9 +117,14 @@ pub fn bake_analytic(
     );
     let (mut discs, mut vstats) =
         visibility::hard_boundaries(&faces, &plan.occluders, lights, tolerance.eps);
-    if area_events && lights.iter().any(|l| l.kind.is_area()) {
-        let (events, estats) =
-            visibility::area::area_boundaries(&faces, &plan.occluders, lights, tolerance.eps);
+    if lights.iter().any(|l| l.kind.is_area()) {
+        let (events, estats) = visibility::area::area_boundaries(
+            &faces,
+            &plan.occluders,
+            lights,
+            area_events,
+            tolerance.eps,
+        );
         discs.extend(events);
         vstats += estats;
     }

@@ -24,24 +24,41 @@ use super::{
 };
 use crate::scene::{Emitter, Light};
 
+/// Which events of area lights are traced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AreaEvents {
+    /// None: the refinement alone places vertices in penumbrae.
+    Off,
+    /// The EV swaths from the emitters' corners.
+    Corners,
+    /// The EV swaths and the VE wedges of the emitters' edges.
+    CornersAndEdges,
+}
+
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
 /// are shaded without events.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
-/// The EV and VE events of every area light with at most [`MAX_EVENT_CORNERS`] corners,
+/// The EV (and with [`AreaEvents::CornersAndEdges`] the VE) events of every area light
+/// with at most [`MAX_EVENT_CORNERS`] corners,
 /// tagged with its light index, in a deterministic order (light; EV: corner, occluder,
 /// edge; then VE: emitter edge, occluder, vertex).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
     lights: &[Light],
+    events: AreaEvents,
     eps: f64,
 ) -> (Vec<Discontinuity>, VisibilityStats) {
     let mut all = Vec::new();
     let mut stats = VisibilityStats::default();
+    if events == AreaEvents::Off {
+        return (all, stats);
+    }
+    let wedges = events == AreaEvents::CornersAndEdges;
     for (l, light) in lights.iter().enumerate() {
         light_events(
-            faces, occluders, light, l as u32, eps, true, &mut all, &mut stats,
+            faces, occluders, light, l as u32, eps, wedges, &mut all, &mut stats,
         );
     }
     (all, stats)
@@ -282,7 +299,7 @@ mod tests {
     fn events(lights: &[Light]) -> (Vec<Discontinuity>, VisibilityStats) {
         let p = scene();
         let faces = SceneFaces::new(&p, &[0, 1], &[1], 10.0);
-        area_boundaries(&faces, &[1], lights, EPS)
+        area_boundaries(&faces, &[1], lights, AreaEvents::CornersAndEdges, EPS)
     }
 
     /// The EV events alone (the corners' swaths).
