@@ -194,6 +194,15 @@ fn preview(args: PreviewArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// Which events of area lights `--area-events` traces.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum AreaEventsArg {
+    /// The EV events of the emitter's corners alone.
+    Corners,
+    /// The EV events and the VE wedges of the emitter's edges.
+    All,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum MethodArg {
     Analytic,
@@ -289,10 +298,11 @@ struct BakeArgs {
     /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
     #[arg(long, value_name = "T", default_value_t = 0.01)]
     tolerance: f64,
-    /// Analytic, area lights: first split the receivers along the EV events and VE wedges of
-    /// emitters with at most 8 corners (rects, emissive quads), then shade and refine.
-    #[arg(long)]
-    area_events: bool,
+    /// Analytic, area lights: first split the receivers along the events of emitters with at
+    /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
+    /// value) the EV events and the VE wedges, `corners` the EV events alone.
+    #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
+    area_events: Option<AreaEventsArg>,
     /// Bake method.
     #[arg(long, value_enum, default_value = "analytic")]
     method: MethodArg,
@@ -395,7 +405,8 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         },
         epsilon,
         tolerance: args.tolerance,
-        area_events: args.area_events,
+        area_events: args.area_events.is_some(),
+        area_wedges: args.area_events != Some(AreaEventsArg::Corners),
         ..args.scene.bake_options()?
     };
     opts.sampled.subdivide = args.subdivide;
