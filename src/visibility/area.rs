@@ -1,19 +1,32 @@
-//! Area-light events: the EV swaths (an emitter corner and an occluder edge) and the VV and
-//! VEE extremal stabbing lines that cut them (an emitter corner with one occluder vertex,
-//! or with two occluder edges).
+//! Area-light events with one generator on the emitter (as in the paper's soft shadows):
+//! the EV swaths (an emitter corner and an occluder edge) and the VE wedges (an emitter
+//! edge and an occluder vertex), with the VV and VEE extremal stabbing lines that cut them.
 //!
-//! Seen from one corner of a polygonal emitter, these are exactly the hard shadow
+//! EV: seen from one corner of a polygonal emitter, these are exactly the hard shadow
 //! boundaries of a point light at that corner: the same silhouette test, swaths, ESLs and
-//! fat-ray validation ([`super::family_boundaries`]) find them. Across such a surface the
-//! irradiance of the emitter changes its derivative, so the segments go to the receivers
-//! tagged with the area light: the faces are split along them, and the exact per-vertex
-//! shading and the refinement of [`crate::shade`] start from a mesh whose edges already
-//! follow the penumbra's outline.
+//! fat-ray validation ([`super::family_boundaries`]) find them, cut by the VV (corner,
+//! occluder vertex) and VEE (corner, two occluder edges) lines.
 //!
-//! Not covered here: VE wedges (an occluder vertex and an emitter edge) and EEE quadric
-//! swaths; the refinement places vertices along them. Disks and soft suns are regular
-//! polygons of many sides approximating a smooth outline: their corners are not events of
-//! the real light, so only emitters with few corners are traced.
+//! VE: for an emitter edge and an occluder vertex beyond the emitter's plane that some line
+//! from the edge through it grazes (the vertex test, [`classify_vertex`]), the wedge of
+//! those lines beyond the vertex is traced by the same swath machinery with the roles
+//! swapped ([`swath::trace_vertex_wedge`]: a pencil through the vertex, parameterised along
+//! the emitter edge): the faces crossing the wedge's plane between the edge and the vertex
+//! may block, those beyond receive; it is cut by the VV lines through the emitter's corners
+//! (its ends), the VEE lines through the vertex and an occluder edge crossing the plane
+//! (fat-ray cast from the emitter edge), and where the vertex test changes; each piece is
+//! validated by its midline and lands as one segment per receiver face.
+//!
+//! Across such a surface the irradiance of the emitter changes its derivative, so the
+//! segments go to the receivers tagged with the area light: the faces are split along them,
+//! and the exact per-vertex shading and the refinement of [`crate::shade`] start from a mesh
+//! whose edges already follow the penumbra's outline.
+//!
+//! Not covered: EEE swaths (an emitter edge and two occluder edges: ruled quadrics whose
+//! traces are conics) and the E4 lines that end them, and events with no generator on the
+//! emitter; the refinement places vertices along them. Disks and soft suns are regular
+//! polygons of many sides approximating a smooth outline: their corners and edges are not
+//! events of the real light, so only emitters with few corners are traced.
 
 use glam::DVec3;
 use rayon::prelude::*;

@@ -9,6 +9,14 @@
 //! crossings (intersection lines of interpenetrating faces). Between two consecutive ESLs
 //! nothing changes, so one midline decides the whole piece: it must reach the edge unblocked
 //! from the light, and then lands on the first faces beyond it.
+//!
+//! The same tracer takes an area light's VE wedge ([`trace_vertex_wedge`]): the lines from
+//! the points of an emitter edge through an occluder vertex are a pencil through the vertex
+//! in one plane, parameterised along the emitter edge, with the roles swapped — the source
+//! varies along the segment and the generator is fixed. In the frame both are lines with
+//! their source at τ = −1 and their generator at τ = 0 ([`SwathLines`]), so the segments,
+//! ESL clustering, fat-ray validation and midlines are shared; the wedge's own part is the
+//! vertex test of its midlines, and its plane segments on both sides of the vertex.
 
 use glam::{DVec2, DVec3};
 
