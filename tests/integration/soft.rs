@@ -236,6 +236,30 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
         std::fs::read(&one_thread).unwrap(),
         "the output depends on the thread count"
     );
+    // `--area-events=corners`: the EV events alone, the same as the library's EV count.
+    let visibility = |kind: &str| -> serde_json::Value {
+        let o = epsbake(&[
+            "bake",
+            s(&path),
+            "-o",
+            s(&dir.path().join(format!("{kind}.glb"))),
+            &format!("--area-events={kind}"),
+            "--tolerance",
+            "0.04",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        r["analytic"]["visibility"].clone()
+    };
+    let (corners, all) = (visibility("corners"), visibility("all"));
+    assert_eq!(corners["ve_wedges"], 0);
+    assert_eq!(corners["emitter_edges"], 0);
+    assert_eq!(all["ve_segments"], v.ve_segments);
+    assert_eq!(
+        corners["discontinuity_segments"].as_u64().unwrap() + v.ve_segments,
+        v.discontinuity_segments
+    );
     let (bi, ni, _) = open_edges(&path);
     let (bo, no, _) = open_edges(&out);
     assert!(
