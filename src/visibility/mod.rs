@@ -108,7 +108,21 @@ pub struct VisibilityStats {
     pub blocker_fans: u64,
     /// Events from intersection lines of interpenetrating faces.
     pub intersection_events: u64,
+    /// Swath pieces validated by their midline.
     pub midlines_cast: u64,
+    /// Midlines validated by a fat-ray cast from the light to the edge.
+    pub midline_fat_rays: u64,
+    /// Midlines whose cast was stopped by a multi-face before the edge.
+    pub midlines_blocked_multi_face: u64,
+    /// Midlines whose cast was stopped by a blocker fan before the edge.
+    pub midlines_blocked_fan: u64,
+    /// Midlines blocked by the cast though no occluder's face crosses the swath plane more
+    /// than ε before the edge there (a face within ε of the plane, a multi-face, a fan).
+    pub midlines_blocked_off_plane: u64,
+    /// Midlines that pass though an occluder's face crosses the swath plane more than ε
+    /// before the edge there (the fat line does not fully stab it: within ε of its border,
+    /// at a generator edge or vertex).
+    pub midlines_passed_crossed: u64,
     pub swaths: u64,
     pub swaths_blocked: u64,
     pub swaths_unlanded: u64,
@@ -147,6 +161,11 @@ impl AddAssign for VisibilityStats {
         self.blocker_fans += o.blocker_fans;
         self.intersection_events += o.intersection_events;
         self.midlines_cast += o.midlines_cast;
+        self.midline_fat_rays += o.midline_fat_rays;
+        self.midlines_blocked_multi_face += o.midlines_blocked_multi_face;
+        self.midlines_blocked_fan += o.midlines_blocked_fan;
+        self.midlines_blocked_off_plane += o.midlines_blocked_off_plane;
+        self.midlines_passed_crossed += o.midlines_passed_crossed;
         self.swaths += o.swaths;
         self.swaths_blocked += o.swaths_blocked;
         self.swaths_unlanded += o.swaths_unlanded;

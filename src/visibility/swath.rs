@@ -380,10 +380,13 @@ pub fn trace_swath(
         last.0 = 1.0;
     }
 
-    // 3. Validate each piece by its midline.
-    // The midlines come in increasing s: the segments whose range holds the current one are
-    // kept in `active` (entered by range start, left once their range ends). Hits are
-    // sorted with the segment index as tie-break, so the order they are found in is moot.
+    // 3. Validate each piece by its midline: the fat ray from the light along the line at
+    // the piece's middle s must meet the edge before a blocker (the ESL criterion with the
+    // edge as the only native, [`midline_blocked`]); the faces crossing the swath plane then
+    // say where the piece lands. The midlines come in increasing s: the segments whose
+    // range holds the current one are kept in `active` (entered by range start, left once
+    // their range ends). Hits are sorted with the segment index as tie-break, so the order
+    // they are found in is moot.
     let (mut next, mut active) = (0usize, Vec::<u32>::new());
     // Per receiver face, its latest piece in `out`: consecutive pieces on one face are
     // collinear (the swath plane meets the face in one line) and share their end exactly
@@ -404,7 +407,10 @@ pub fn trace_swath(
         active.retain(|&k| segments[k as usize].s_range[1] >= sm);
         let scale = frame.tau_scale(sm);
         let mut hits: Vec<(f64, usize)> = Vec::new();
-        let mut blocked = false;
+        // Whether an occluder's segment crosses the midline more than ε before the edge:
+        // the faces crossing the plane see no face lying within ε of it, no cluster of
+        // faces smaller than ε and no fan of unconnected pieces, so this does not decide.
+        let mut crossed_before = false;
         for &k in &active {
             let (k, seg) = (k as usize, &segments[k as usize]);
             let Some((tau, _)) = hit(&frame, seg, sm) else {
@@ -416,15 +422,18 @@ pub fn trace_swath(
                 continue;
             }
             if along < -eps {
-                if faces.is_occluder[seg.face as usize] {
-                    blocked = true;
-                    break;
-                }
+                crossed_before |= faces.is_occluder[seg.face as usize];
             } else {
                 hits.push((along, k));
             }
         }
         stats.midlines_cast += 1;
+        let blocked = midline_blocked(family, edge_point(sm), edge_el, faces, eps, stats);
+        match (crossed_before, blocked) {
+            (true, false) => stats.midlines_passed_crossed += 1,
+            (false, true) => stats.midlines_blocked_off_plane += 1,
+            _ => {}
+        }
         if blocked {
             stats.swaths_blocked += 1;
             continue;
@@ -505,6 +514,39 @@ pub fn trace_swath(
             stats.swaths_unlanded += 1;
         }
     }
+}
+
+/// Whether the midline through `p` (a point of the silhouette edge `edge`) is blocked before
+/// the edge: the fat ray from the light along the family's line through `p` (radius ε) is
+/// cast as an ESL's is, and the midline passes when the cast meets the edge before its
+/// blocker, or at the blocker's depth within ε (the edge is then in contact with it, as an
+/// edge resting on the ground). Any blocker of the cast counts: a full stab, an edge or
+/// vertex blocker, a multi-face, a blocker fan. The cast ends 2ε past the edge (nothing
+/// farther changes whether the edge was met).
+fn midline_blocked(
+    family: &LineFamily,
+    p: DVec3,
+    edge: Element,
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+) -> bool {
+    let Some(mut ray) = FatRay::from_light(family, p, faces.diagonal, eps) else {
+        // The edge point is at a point light: nothing lies between them.
+        return false;
+    };
+    ray.t_max = ray.t_max.min(ray.line.param(p) + 2.0 * eps);
+    let (c, _) = fatray::cast(faces, &ray);
+    stats.midline_fat_rays += 1;
+    if c.met(&edge, faces) {
+        return false;
+    }
+    match c.blocker.as_ref().map(|b| b.kind) {
+        Some(fatray::BlockerKind::MultiFace) => stats.midlines_blocked_multi_face += 1,
+        Some(fatray::BlockerKind::BlockerFan) => stats.midlines_blocked_fan += 1,
+        _ => {}
+    }
+    true
 }
 
 /// Is every line of the swath (every s in [0, 1]) stopped by an occluder segment before it
@@ -984,5 +1026,125 @@ mod tests {
         receivers.dedup();
         let sheet_face = |face| FaceRef { instance: 1, face };
         assert_eq!(receivers, vec![sheet_face(0), sheet_face(2)], "{stats:?}");
+    }
+
+    /// An n × m grid of quads over [x0, x1] × [z0, z1] at height y.
+    fn sheet(n: u32, m: u32, x: [f64; 2], z: [f64; 2], y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let mut p = Vec::new();
+        for j in 0..=m {
+            for i in 0..=n {
+                p.push(DVec3::new(
+                    x[0] + (x[1] - x[0]) * i as f64 / n as f64,
+                    y,
+                    z[0] + (z[1] - z[0]) * j as f64 / m as f64,
+                ));
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut t = Vec::new();
+        for j in 0..m {
+            for i in 0..n {
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        (p, t)
+    }
+
+    /// The swath of the edge x = 1 (z from 0 to 1) of a unit quad at y = 1 under a sun
+    /// straight down, over a receiving ground at y = 0, with `above` (occluders only) between
+    /// the quad and the light: its pieces (receiver faces) and the counters.
+    fn swath_under(above: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<FaceRef>, VisibilityStats) {
+        let v = DVec3::new;
+        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
+        let ground = sheet(1, 1, [-1.0, 3.0], [-3.0, 1.5], 0.0);
+        let mut instances = vec![
+            prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
+            prepare_instance(&ground.0, &ground.1, 0.0),
+        ];
+        instances.extend(above.iter().map(|(p, t)| prepare_instance(p, t, 0.0)));
+        let prepared = Prepared {
+            instances,
+            ..Default::default()
+        };
+        let occluders: Vec<usize> = [0].into_iter().chain(2..2 + above.len()).collect();
+        let faces = SceneFaces::new(&prepared, &[1], &occluders, 10.0);
+        let mesh = &prepared.instances[0];
+        let at = |w: u32| mesh.weld.positions[w as usize];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                mesh.topology.edges[e as usize]
+                    .v
+                    .map(at)
+                    .iter()
+                    .all(|p| p.x == 1.0)
+            })
+            .expect("the edge x = 1");
+        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+        let own: Vec<u32> = (0..faces.faces.len() as u32)
+            .filter(|&g| {
+                let r = faces.faces[g as usize];
+                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
+            })
+            .collect();
+        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        trace_swath(
+            p,
+            q,
+            (0, e),
+            &own,
+            &down,
+            &faces,
+            EPS,
+            &mut stats,
+            &mut pieces,
+        );
+        (pieces.iter().map(|s| s.receiver).collect(), stats)
+    }
+
+    /// A sheet of slivers (each ε/4 wide across the swath plane) over the whole edge: the
+    /// faces near the plane lie within ε of it, so none leaves a segment there, but their
+    /// multi-face blocks the midline (the sheet's contour is far from it), and the edge's
+    /// swath lands nowhere.
+    #[test]
+    fn a_multi_face_of_slivers_within_eps_of_the_swath_plane_blocks_its_midline() {
+        let (open, _) = swath_under(&[]);
+        assert_eq!(
+            open.len(),
+            1,
+            "without the sheet the swath lands on the ground"
+        );
+        let slivers = sheet(40, 14, [0.951, 1.051], [-0.23, 1.17], 2.0);
+        let (pieces, stats) = swath_under(&[slivers]);
+        assert!(pieces.is_empty(), "{stats:?}");
+        assert_eq!(
+            (
+                stats.midlines_blocked_multi_face,
+                stats.midlines_blocked_off_plane
+            ),
+            (1, 1),
+            "{stats:?}"
+        );
+    }
+
+    /// Two sheets (unconnected) over the edge, with a crack of 0.6ε straddling the swath
+    /// plane: each touches the plane only along its border edge, so neither leaves a
+    /// segment, but the blocker fan of their borders closes the crack to the fat midline.
+    #[test]
+    fn a_blocker_fan_across_the_swath_plane_blocks_its_midline() {
+        let left = sheet(1, 1, [0.0, 0.997], [-0.5, 1.5], 2.0);
+        let right = sheet(1, 1, [1.003, 2.0], [-0.5, 1.5], 2.0);
+        let (pieces, stats) = swath_under(&[left.clone(), right]);
+        assert!(pieces.is_empty(), "{stats:?}");
+        assert_eq!(
+            (stats.midlines_blocked_fan, stats.midlines_blocked_off_plane),
+            (1, 1),
+            "{stats:?}"
+        );
+        // A crack wider than 2ε lets the lines through: the swath lands.
+        let far_right = sheet(1, 1, [1.03, 2.0], [-0.5, 1.5], 2.0);
+        let (pieces, stats) = swath_under(&[left, far_right]);
+        assert_eq!(pieces.len(), 1, "{stats:?}");
     }
 }
