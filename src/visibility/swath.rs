@@ -7,8 +7,12 @@
 //! and the ESLs along the edge are the lines through the segments' endpoints (an edge of that
 //! face crossing the plane: an EE line; a vertex in the plane: a V line) and through their
 //! crossings (intersection lines of interpenetrating faces). Between two consecutive ESLs
-//! nothing changes, so one midline decides the whole piece: it must reach the edge unblocked
-//! from the light, and then lands on the first faces beyond it.
+//! nothing changes, so one midline decides the whole piece: it is cast as an ESL is, a fat
+//! ray from the light ([`fatray::cast`]), and must meet the edge before a blocker — the
+//! faces crossing the plane do not decide this, since faces within ε of the plane, clusters
+//! of faces smaller than ε (multi-faces) and unconnected pieces in ε-contact (blocker fans)
+//! leave no segment there — and then lands on the first faces beyond it (found in the
+//! plane).
 
 use glam::{DVec2, DVec3};
 
