@@ -180,7 +180,8 @@ pub fn trace_swath(
     };
     // 1. Faces crossing the swath plane within the pencil of lines through the edge: first
     // those on the light's side of the edge, which may hide the whole edge from the light
-    // (then nothing lands and the far side need not be looked at), then the far side. The
+    // (then nothing lands and the far side need not be looked at: `hidden_from_light`, a
+    // shortcut decided in the plane, not by fat rays), then the far side. The
     // two parts together are exactly the whole region's faces.
     let region = faces.swath_region(a, b, family, &frame.normal, &frame.origin, eps);
     let travel = frame.w * frame.w.dot(family.dir_at((a + b) * 0.5)).signum();
@@ -554,9 +555,14 @@ fn midline_blocked(
 }
 
 /// Is every line of the swath (every s in [0, 1]) stopped by an occluder segment before it
-/// reaches the edge? Then every midline the pieces would cast is blocked (step 3 blocks a
-/// midline when any occluder segment holding its s lies more than ε before the edge), and
-/// the swath casts nothing. Decided per segment in closed form, with a margin: the set of
+/// reaches the edge? Then the swath casts nothing, and no ESL or midline is cast for it.
+/// This is the one in-plane decision left: a midline's fat ray through such a face's
+/// interior is blocked unless it passes within ε of a generator edge or vertex of that face
+/// (a fold grazing the lines near a terminator), which this does not see. Measured with the
+/// swaths cast instead (bench sun, `--ground-plane`): bunny 5,145 → 5,231 pieces landed
+/// (78,496 → 78,698 output triangles) for 6,446 → 18,201 midline casts; 2CylinderEngine
+/// 18,440 → 18,470 pieces for 26,896 → 138,706 casts. Decided per segment in closed form,
+/// with a margin: the set of
 /// s where it is more than 2ε before the edge (and, for a point light, not behind the
 /// light) is an interval, since τ is affine (parallel lines) or a ratio of affine functions
 /// of s (lines through the light) over the segment's range; the intervals must cover

@@ -637,7 +637,7 @@ fn spider_soup_file_and_its_indexed_twin() {
 }
 
 #[test]
-#[ignore = "issue 6: 2 of 19,676 far points misclassified (was 3; the T-junctions and refacet failures are fixed): one on a 230-long sliver 1.6° from edge-on, see ROBUSTNESS.md; ~17 s in a test build"]
+#[ignore = "slow (~7 s in release, more in a test build); passes since the session-3 merges: 0 of 19,672 far points misclassified (0 of 19,674 with fat-ray midlines; was 2 of 19,676, see ROBUSTNESS.md)"]
 fn cad_soup_with_zero_area_duplicate_and_nonmanifold_faces() {
     let scene = with_ground(load(&shared_scene("2CylinderEngine/2CylinderEngine.glb")));
     let opts = options(EpsilonSpec::default(), &[DVec3::new(0.3, -1.0, 0.2)]);
