@@ -158,6 +158,9 @@ fn blocker_predicates_show_in_the_report() {
         spider.multi_faces > 0 && spider.multi_face_blocks > 0,
         "{spider:?}"
     );
+    // Every swath piece's midline is a fat ray too, and the legs' multi-faces stop some.
+    assert_eq!(spider.midline_fat_rays, spider.midlines_cast, "{spider:?}");
+    assert!(spider.midlines_blocked_multi_face > 0, "{spider:?}");
     let cubes = stats("cube_of_cubes_4.glb");
     assert!(cubes.degenerate_esls > 0, "{cubes:?}");
     let quads = stats("coplanar_quads.glb");
