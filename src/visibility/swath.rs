@@ -412,9 +412,10 @@ pub fn trace_swath(
         active.retain(|&k| segments[k as usize].s_range[1] >= sm);
         let scale = frame.tau_scale(sm);
         let mut hits: Vec<(f64, usize)> = Vec::new();
-        // Whether an occluder's segment crosses the midline more than ε before the edge:
-        // the faces crossing the plane see no face lying within ε of it, no cluster of
-        // faces smaller than ε and no fan of unconnected pieces, so this does not decide.
+        // Whether an occluder's segment crosses the midline more than ε before the edge,
+        // only counted against the cast's decision: the faces crossing the plane see no face
+        // lying within ε of it, no cluster of faces smaller than ε, no fan of unconnected
+        // pieces, and not whether the line passes within ε of that face's generator edge.
         let mut crossed_before = false;
         for &k in &active {
             let (k, seg) = (k as usize, &segments[k as usize]);
@@ -562,11 +563,10 @@ fn midline_blocked(
 /// swaths cast instead (bench sun, `--ground-plane`): bunny 5,145 → 5,231 pieces landed
 /// (78,496 → 78,698 output triangles) for 6,446 → 18,201 midline casts; 2CylinderEngine
 /// 18,440 → 18,470 pieces for 26,896 → 138,706 casts. Decided per segment in closed form,
-/// with a margin: the set of
-/// s where it is more than 2ε before the edge (and, for a point light, not behind the
-/// light) is an interval, since τ is affine (parallel lines) or a ratio of affine functions
-/// of s (lines through the light) over the segment's range; the intervals must cover
-/// [0, 1]. Segments nearly parallel to the lines are not used.
+/// with a margin: the set of s where it is more than 2ε before the edge (and, for a point
+/// light, not behind the light) is an interval, since τ is affine (parallel lines) or a
+/// ratio of affine functions of s (lines through the light) over the segment's range; the
+/// intervals must cover [0, 1]. Segments nearly parallel to the lines are not used.
 fn hidden_from_light(
     frame: &SwathFrame,
     segments: &[PlaneSegment],
