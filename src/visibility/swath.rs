@@ -7,8 +7,12 @@
 //! and the ESLs along the edge are the lines through the segments' endpoints (an edge of that
 //! face crossing the plane: an EE line; a vertex in the plane: a V line) and through their
 //! crossings (intersection lines of interpenetrating faces). Between two consecutive ESLs
-//! nothing changes, so one midline decides the whole piece: it must reach the edge unblocked
-//! from the light, and then lands on the first faces beyond it.
+//! nothing changes, so one midline decides the whole piece: it is cast as an ESL is, a fat
+//! ray from the light ([`fatray::cast`]), and must meet the edge before a blocker — the
+//! faces crossing the plane do not decide this, since faces within ε of the plane, clusters
+//! of faces smaller than ε (multi-faces) and unconnected pieces in ε-contact (blocker fans)
+//! leave no segment there — and then lands on the first faces beyond it (found in the
+//! plane).
 //!
 //! The same tracer takes an area light's VE wedge ([`trace_vertex_wedge`]): the lines from
 //! the points of an emitter edge through an occluder vertex are a pencil through the vertex
@@ -355,7 +359,8 @@ fn trace(
     };
     // 1. Faces crossing the swath plane within the pencil of lines: first those between
     // the source and the generator, which may hide the whole generator from the source
-    // (then nothing lands and the far side need not be looked at), then the far side.
+    // (then nothing lands and the far side need not be looked at: `hidden_from_light`, a
+    // shortcut decided in the plane, not by fat rays), then the far side.
     let parts = query_parts(gen, &frame, faces, eps);
     let mut seen: Vec<u32> = Vec::new();
     let mut segments: Vec<PlaneSegment> = Vec::new();
@@ -580,10 +585,13 @@ fn trace(
         last.0 = 1.0;
     }
 
-    // 3. Validate each piece by its midline, then land it.
-    // The midlines come in increasing s: the segments whose range meets the current piece
-    // are kept in `active` (entered by range start, left once their range ends). Hits are
-    // sorted with the segment index as tie-break, so the order they are found in is moot.
+    // 3. Validate each piece by its midline: the fat ray from the source along the line at
+    // the piece's middle s must meet the generator before a blocker (the ESL criterion with
+    // the generator as the only native, [`midline_blocked`]); the faces crossing the swath
+    // plane then say where the piece lands. The midlines come in increasing s: the
+    // segments whose range meets the current piece are kept in `active` (entered by range
+    // start, left once their range ends). Hits are sorted with the segment index as
+    // tie-break, so the order they are found in is moot.
     let (mut next, mut active) = (0usize, Vec::<u32>::new());
     // Where the first receiver beyond the edge may change: the ends of receiver segments.
     // The ε-merge of step 2 decides visibility once per piece, but it must not decide where
@@ -629,18 +637,29 @@ fn trace(
             }
             Some(tau * frame.tau_scale(s))
         };
-        let mut blocked = active.iter().any(|&k| {
+        // Whether an occluder's segment crosses the midline more than ε before the
+        // generator, only counted against the cast's decision: the faces crossing the plane
+        // see no face lying within ε of it, no cluster of faces smaller than ε, no fan of
+        // unconnected pieces, and not whether the line passes within ε of that face's
+        // generator edge.
+        let crossed_before = active.iter().any(|&k| {
             let k = k as usize;
             holds(k, sm)
                 && faces.is_occluder[segments[k].face as usize]
                 && along_at(k, sm).is_some_and(|along| along < -eps)
         });
+        stats.midlines_cast += 1;
+        let mut blocked = midline_blocked(gen, edge_point(sm), faces, eps, stats);
+        match (crossed_before, blocked) {
+            (true, false) => stats.midlines_passed_crossed += 1,
+            (false, true) => stats.midlines_blocked_off_plane += 1,
+            _ => {}
+        }
         if let SwathLines::ThroughVertex(v) = gen.lines {
             // The midline enters the surface at the vertex: no event along this piece.
             let dir = frame.to_3d(frame.line(sm).1);
             blocked |= classify_vertex(v, gen.vertex_wedges, dir) == VertexRole::Blocker;
         }
-        stats.midlines_cast += 1;
         if blocked {
             stats.swaths_blocked += 1;
             continue;
@@ -790,14 +809,55 @@ fn line_meets_face(dir: DVec3, tri: &[DVec3; 3], x: DVec3) -> Option<DVec3> {
     p.is_finite().then_some(p)
 }
 
+/// Whether the midline through `p` (a point of the generator segment, s = `s`) is blocked
+/// before the generator: the fat ray from the source along the line there (radius ε) is
+/// cast as an ESL's is, and the midline passes when the cast meets the generator (the
+/// silhouette edge, or the wedge's vertex) before its blocker, or at the blocker's depth
+/// within ε (the edge is then in contact with it, as an edge resting on the ground). Any
+/// blocker of the cast counts: a full stab, an edge or vertex blocker, a multi-face, a
+/// blocker fan. The cast ends 2ε past the generator (nothing farther changes whether it
+/// was met).
+fn midline_blocked(
+    gen: &Generator,
+    p: DVec3,
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+) -> bool {
+    let Some(mut ray) = gen.ray(p, faces.diagonal, eps) else {
+        // The generator point is at the source: nothing lies between them.
+        return false;
+    };
+    let target = match gen.lines {
+        SwathLines::Light(_) => p,
+        SwathLines::ThroughVertex(v) => v,
+    };
+    ray.t_max = ray.t_max.min(ray.line.param(target) + 2.0 * eps);
+    let (c, _) = fatray::cast(faces, &ray);
+    stats.midline_fat_rays += 1;
+    if c.met(&gen.native, faces) {
+        return false;
+    }
+    match c.blocker.as_ref().map(|b| b.kind) {
+        Some(fatray::BlockerKind::MultiFace) => stats.midlines_blocked_multi_face += 1,
+        Some(fatray::BlockerKind::BlockerFan) => stats.midlines_blocked_fan += 1,
+        _ => {}
+    }
+    true
+}
+
 /// Is every line of the swath (every s in [0, 1]) stopped by an occluder segment before it
-/// reaches the edge? Then every midline the pieces would cast is blocked (step 3 blocks a
-/// midline when any occluder segment holding its s lies more than ε before the edge), and
-/// the swath casts nothing. Decided per segment in closed form, with a margin: the set of
-/// s where it is more than 2ε before the edge (and, for a point light, not behind the
-/// light) is an interval, since τ is affine (parallel lines) or a ratio of affine functions
-/// of s (lines through the light) over the segment's range; the intervals must cover
-/// [0, 1]. Segments nearly parallel to the lines are not used.
+/// reaches the edge? Then the swath casts nothing, and no ESL or midline is cast for it.
+/// This is the one in-plane decision left: a midline's fat ray through such a face's
+/// interior is blocked unless it passes within ε of a generator edge or vertex of that face
+/// (a fold grazing the lines near a terminator), which this does not see. Measured with the
+/// swaths cast instead (bench sun, `--ground-plane`): bunny 5,145 → 5,231 pieces landed
+/// (78,496 → 78,698 output triangles) for 6,446 → 18,201 midline casts; 2CylinderEngine
+/// 18,440 → 18,470 pieces for 26,896 → 138,706 casts. Decided per segment in closed form,
+/// with a margin: the set of s where it is more than 2ε before the edge (and, for a point
+/// light, not behind the light) is an interval, since τ is affine (parallel lines) or a
+/// ratio of affine functions of s (lines through the light) over the segment's range; the
+/// intervals must cover [0, 1]. Segments nearly parallel to the lines are not used.
 fn hidden_from_light(
     frame: &SwathFrame,
     segments: &[PlaneSegment],
@@ -1450,5 +1510,125 @@ mod tests {
         }
         assert_eq!(ends_at_v[0], ends_at_v[1]);
         assert!((ends_at_v[0] - shadow).length() <= 1e-12, "{ends_at_v:?}");
+    }
+
+    /// An n × m grid of quads over [x0, x1] × [z0, z1] at height y.
+    fn sheet(n: u32, m: u32, x: [f64; 2], z: [f64; 2], y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let mut p = Vec::new();
+        for j in 0..=m {
+            for i in 0..=n {
+                p.push(DVec3::new(
+                    x[0] + (x[1] - x[0]) * i as f64 / n as f64,
+                    y,
+                    z[0] + (z[1] - z[0]) * j as f64 / m as f64,
+                ));
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut t = Vec::new();
+        for j in 0..m {
+            for i in 0..n {
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        (p, t)
+    }
+
+    /// The swath of the edge x = 1 (z from 0 to 1) of a unit quad at y = 1 under a sun
+    /// straight down, over a receiving ground at y = 0, with `above` (occluders only) between
+    /// the quad and the light: its pieces (receiver faces) and the counters.
+    fn swath_under(above: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<FaceRef>, VisibilityStats) {
+        let v = DVec3::new;
+        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
+        let ground = sheet(1, 1, [-1.0, 3.0], [-3.0, 1.5], 0.0);
+        let mut instances = vec![
+            prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
+            prepare_instance(&ground.0, &ground.1, 0.0),
+        ];
+        instances.extend(above.iter().map(|(p, t)| prepare_instance(p, t, 0.0)));
+        let prepared = Prepared {
+            instances,
+            ..Default::default()
+        };
+        let occluders: Vec<usize> = [0].into_iter().chain(2..2 + above.len()).collect();
+        let faces = SceneFaces::new(&prepared, &[1], &occluders, 10.0);
+        let mesh = &prepared.instances[0];
+        let at = |w: u32| mesh.weld.positions[w as usize];
+        let e = (0..mesh.topology.edges.len() as u32)
+            .find(|&e| {
+                mesh.topology.edges[e as usize]
+                    .v
+                    .map(at)
+                    .iter()
+                    .all(|p| p.x == 1.0)
+            })
+            .expect("the edge x = 1");
+        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
+        let own: Vec<u32> = (0..faces.faces.len() as u32)
+            .filter(|&g| {
+                let r = faces.faces[g as usize];
+                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
+            })
+            .collect();
+        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
+        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
+        trace_swath(
+            p,
+            q,
+            (0, e),
+            &own,
+            &down,
+            &faces,
+            EPS,
+            &mut stats,
+            &mut pieces,
+        );
+        (pieces.iter().map(|s| s.receiver).collect(), stats)
+    }
+
+    /// A sheet of slivers (each ε/4 wide across the swath plane) over the whole edge: the
+    /// faces near the plane lie within ε of it, so none leaves a segment there, but their
+    /// multi-face blocks the midline (the sheet's contour is far from it), and the edge's
+    /// swath lands nowhere.
+    #[test]
+    fn a_multi_face_of_slivers_within_eps_of_the_swath_plane_blocks_its_midline() {
+        let (open, _) = swath_under(&[]);
+        assert_eq!(
+            open.len(),
+            1,
+            "without the sheet the swath lands on the ground"
+        );
+        let slivers = sheet(40, 14, [0.951, 1.051], [-0.23, 1.17], 2.0);
+        let (pieces, stats) = swath_under(&[slivers]);
+        assert!(pieces.is_empty(), "{stats:?}");
+        assert_eq!(
+            (
+                stats.midlines_blocked_multi_face,
+                stats.midlines_blocked_off_plane
+            ),
+            (1, 1),
+            "{stats:?}"
+        );
+    }
+
+    /// Two sheets (unconnected) over the edge, with a crack of 0.6ε straddling the swath
+    /// plane: each touches the plane only along its border edge, so neither leaves a
+    /// segment, but the blocker fan of their borders closes the crack to the fat midline.
+    #[test]
+    fn a_blocker_fan_across_the_swath_plane_blocks_its_midline() {
+        let left = sheet(1, 1, [0.0, 0.997], [-0.5, 1.5], 2.0);
+        let right = sheet(1, 1, [1.003, 2.0], [-0.5, 1.5], 2.0);
+        let (pieces, stats) = swath_under(&[left.clone(), right]);
+        assert!(pieces.is_empty(), "{stats:?}");
+        assert_eq!(
+            (stats.midlines_blocked_fan, stats.midlines_blocked_off_plane),
+            (1, 1),
+            "{stats:?}"
+        );
+        // A crack wider than 2ε lets the lines through: the swath lands.
+        let far_right = sheet(1, 1, [1.03, 2.0], [-0.5, 1.5], 2.0);
+        let (pieces, stats) = swath_under(&[left, far_right]);
+        assert_eq!(pieces.len(), 1, "{stats:?}");
     }
 }
