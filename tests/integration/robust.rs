@@ -459,7 +459,7 @@ fn faces_smaller_than_eps_merge_without_cracks_as_eps_grows() {
 fn grass(exact: bool, monotone: bool) {
     let scene = with_ground(load(&shared_scene("kenney-nature/grass_large.glb")));
     let sun = [DVec3::new(0.3, -1.0, 0.2)];
-    let mut last = usize::MAX;
+    let (mut last, mut last_passed) = (usize::MAX, 0);
     for rel in [1e-4, 1e-3, 1e-2] {
         let opts = options(EpsilonSpec::Relative(rel), &sun);
         let what = format!("grass_large ε_rel {rel}");
@@ -483,10 +483,19 @@ fn grass(exact: bool, monotone: bool) {
             bake
         };
         let (tris, _, _) = output_size(&scene, &bake);
-        if monotone {
-            assert!(tris <= last, "{what}: {tris} triangles after {last}");
+        // The one way the output may grow with ε: lines passing within ε of an occluder's
+        // edge are touched, not blocked (the paper's rule: never block a line that should
+        // pass), so more midlines whose line an occluder face crosses pass at a larger ε
+        // and land their pieces inside that occluder's shadow (triangles, no wrong value:
+        // the far points are checked above). Then the growth must stay small.
+        let passed = bake.analytic.unwrap().visibility.midlines_passed_crossed;
+        if monotone && tris > last {
+            assert!(
+                passed > last_passed && tris * 100 <= last * 101,
+                "{what}: {tris} triangles after {last} ({passed} midlines passed by ε-contact after {last_passed})"
+            );
         }
-        last = tris;
+        (last, last_passed) = (tris, passed);
     }
 }
 
