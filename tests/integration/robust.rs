@@ -535,7 +535,7 @@ fn real_scene_at(rel_path: &str, eps_rel: &[f64]) {
 fn real_scenes_are_exact_away_from_boundaries_at_larger_eps() {
     real_scene_at("kenney-nature/cactus_tall.glb", &[1e-3, 1e-2]);
     real_scene_at("kenney-nature/cactus_short.glb", &[1e-2]);
-    real_scene_at("spider/Spider_binary_soup.glb", &[1e-2]);
+    real_scene_at("spider/Spider_binary_soup.glb", &[1e-3, 1e-2]);
     real_scene_at("polyhaven-dandelion_01/dandelion_01.gltf", &[1e-3, 1e-2]);
 }
 
@@ -550,10 +550,9 @@ fn bunny_is_exact_away_from_boundaries() {
 }
 
 #[test]
-#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,297 far points and Spider_binary_soup + ground 4 of 18,399 (see ROBUSTNESS.md)"]
+#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,299 far points (a gap of ε/6 between two boundary ends on a sliver about ε wide; see ROBUSTNESS.md)"]
 fn real_scenes_are_exact_away_from_boundaries_at_eps_1e_3() {
     real_scene_at("kenney-nature/cactus_short.glb", &[1e-3]);
-    real_scene_at("spider/Spider_binary_soup.glb", &[1e-3]);
 }
 
 /// Issue 3: the misclassified area (points on the wrong side of ½, boundaries included)
