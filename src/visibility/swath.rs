@@ -1315,34 +1315,34 @@ mod tests {
 
     const EPS: f64 = 0.01;
 
-    /// A unit quad at y = 1 over a sheet at y = 0 drawn twice, once per side (as Kenney's
-    /// grass blades are), sun straight down: the swath of the quad's edge x = 1 lands on
-    /// both coincident faces below it, not only on the first one the lines reach.
-    #[test]
-    fn a_swath_lands_on_both_faces_of_a_double_sided_sheet() {
+    type Mesh = (Vec<DVec3>, Vec<[u32; 3]>);
+
+    /// The swath of the edge x = 1 (z from 0 to 1) of a unit quad at y = 1 (instance 0)
+    /// under a sun straight down, over `others` (instances 1, 2, …), with the given receiver
+    /// and occluder instances: its pieces and the counters.
+    fn quad_edge_swath(
+        others: &[Mesh],
+        receivers: &[usize],
+        occluders: &[usize],
+    ) -> (Vec<SwathPiece>, VisibilityStats) {
         let v = DVec3::new;
         let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
-        let sheet = [
-            v(-1., 0., -1.),
-            v(2., 0., -1.),
-            v(2., 0., 2.),
-            v(-1., 0., 2.),
-        ];
+        let mut instances = vec![prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0)];
+        instances.extend(others.iter().map(|(p, t)| prepare_instance(p, t, 0.0)));
         let prepared = Prepared {
-            instances: vec![
-                prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
-                prepare_instance(&sheet, &[[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]], 0.0),
-            ],
+            instances,
             ..Default::default()
         };
-        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let faces = SceneFaces::new(&prepared, receivers, occluders, 10.0);
         let mesh = &prepared.instances[0];
-        let (a, b) = (v(1., 1., 0.), v(1., 1., 1.));
         let at = |w: u32| mesh.weld.positions[w as usize];
         let e = (0..mesh.topology.edges.len() as u32)
             .find(|&e| {
-                let [p, q] = mesh.topology.edges[e as usize].v.map(at);
-                (p, q) == (a, b) || (p, q) == (b, a)
+                mesh.topology.edges[e as usize]
+                    .v
+                    .map(at)
+                    .iter()
+                    .all(|p| p.x == 1.0)
             })
             .expect("the edge x = 1");
         let [p, q] = mesh.topology.edges[e as usize].v.map(at);
@@ -1365,6 +1365,23 @@ mod tests {
             &mut stats,
             &mut pieces,
         );
+        (pieces, stats)
+    }
+
+    /// A unit quad at y = 1 over a sheet at y = 0 drawn twice, once per side (as Kenney's
+    /// grass blades are), sun straight down: the swath of the quad's edge x = 1 lands on
+    /// both coincident faces below it, not only on the first one the lines reach.
+    #[test]
+    fn a_swath_lands_on_both_faces_of_a_double_sided_sheet() {
+        let v = DVec3::new;
+        let sheet = vec![
+            v(-1., 0., -1.),
+            v(2., 0., -1.),
+            v(2., 0., 2.),
+            v(-1., 0., 2.),
+        ];
+        let two_sided = vec![[0, 1, 2], [0, 2, 3], [0, 2, 1], [0, 3, 2]];
+        let (pieces, stats) = quad_edge_swath(&[(sheet, two_sided)], &[0, 1], &[0, 1]);
         let mut receivers: Vec<FaceRef> = pieces.iter().map(|s| s.receiver).collect();
         receivers.sort_unstable();
         receivers.dedup();
@@ -1380,7 +1397,6 @@ mod tests {
     #[test]
     fn a_piece_lands_on_every_receiver_face_it_crosses() {
         let v = DVec3::new;
-        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
         let (width, strips) = (0.3 * EPS, 10);
         let (mut ground, mut ground_tris) = (Vec::new(), Vec::new());
         for i in 0..strips {
@@ -1394,43 +1410,7 @@ mod tests {
             ]);
             ground_tris.extend([[n, n + 2, n + 1], [n, n + 3, n + 2]]);
         }
-        let prepared = Prepared {
-            instances: vec![
-                prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
-                prepare_instance(&ground, &ground_tris, 0.0),
-            ],
-            ..Default::default()
-        };
-        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
-        let mesh = &prepared.instances[0];
-        let (a, b) = (v(1., 1., 0.), v(1., 1., 1.));
-        let at = |w: u32| mesh.weld.positions[w as usize];
-        let e = (0..mesh.topology.edges.len() as u32)
-            .find(|&e| {
-                let [p, q] = mesh.topology.edges[e as usize].v.map(at);
-                (p, q) == (a, b) || (p, q) == (b, a)
-            })
-            .expect("the edge x = 1");
-        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
-        let own: Vec<u32> = (0..faces.faces.len() as u32)
-            .filter(|&g| {
-                let r = faces.faces[g as usize];
-                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
-            })
-            .collect();
-        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
-        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
-        trace_swath(
-            p,
-            q,
-            (0, e),
-            &own,
-            &down,
-            &faces,
-            EPS,
-            &mut stats,
-            &mut pieces,
-        );
+        let (pieces, stats) = quad_edge_swath(&[(ground, ground_tris)], &[1], &[0]);
         let mut receivers: Vec<u32> = pieces.iter().map(|s| s.receiver.face).collect();
         receivers.sort_unstable();
         receivers.dedup();
@@ -1513,7 +1493,7 @@ mod tests {
     }
 
     /// An n × m grid of quads over [x0, x1] × [z0, z1] at height y.
-    fn sheet(n: u32, m: u32, x: [f64; 2], z: [f64; 2], y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    fn sheet(n: u32, m: u32, x: [f64; 2], z: [f64; 2], y: f64) -> Mesh {
         let mut p = Vec::new();
         for j in 0..=m {
             for i in 0..=n {
@@ -1538,52 +1518,11 @@ mod tests {
     /// The swath of the edge x = 1 (z from 0 to 1) of a unit quad at y = 1 under a sun
     /// straight down, over a receiving ground at y = 0, with `above` (occluders only) between
     /// the quad and the light: its pieces (receiver faces) and the counters.
-    fn swath_under(above: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<FaceRef>, VisibilityStats) {
-        let v = DVec3::new;
-        let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
-        let ground = sheet(1, 1, [-1.0, 3.0], [-3.0, 1.5], 0.0);
-        let mut instances = vec![
-            prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0),
-            prepare_instance(&ground.0, &ground.1, 0.0),
-        ];
-        instances.extend(above.iter().map(|(p, t)| prepare_instance(p, t, 0.0)));
-        let prepared = Prepared {
-            instances,
-            ..Default::default()
-        };
+    fn swath_under(above: &[Mesh]) -> (Vec<FaceRef>, VisibilityStats) {
+        let mut others = vec![sheet(1, 1, [-1.0, 3.0], [-3.0, 1.5], 0.0)];
+        others.extend(above.iter().cloned());
         let occluders: Vec<usize> = [0].into_iter().chain(2..2 + above.len()).collect();
-        let faces = SceneFaces::new(&prepared, &[1], &occluders, 10.0);
-        let mesh = &prepared.instances[0];
-        let at = |w: u32| mesh.weld.positions[w as usize];
-        let e = (0..mesh.topology.edges.len() as u32)
-            .find(|&e| {
-                mesh.topology.edges[e as usize]
-                    .v
-                    .map(at)
-                    .iter()
-                    .all(|p| p.x == 1.0)
-            })
-            .expect("the edge x = 1");
-        let [p, q] = mesh.topology.edges[e as usize].v.map(at);
-        let own: Vec<u32> = (0..faces.faces.len() as u32)
-            .filter(|&g| {
-                let r = faces.faces[g as usize];
-                r.instance == 0 && mesh.topology.faces_of_edge(e).contains(&r.face)
-            })
-            .collect();
-        let (mut stats, mut pieces) = (VisibilityStats::default(), Vec::new());
-        let down = LineFamily::Parallel { dir: DVec3::NEG_Y };
-        trace_swath(
-            p,
-            q,
-            (0, e),
-            &own,
-            &down,
-            &faces,
-            EPS,
-            &mut stats,
-            &mut pieces,
-        );
+        let (pieces, stats) = quad_edge_swath(&others, &[1], &occluders);
         (pieces.iter().map(|s| s.receiver).collect(), stats)
     }
 
