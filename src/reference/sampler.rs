@@ -70,12 +70,37 @@ pub fn luminance(light: &Light) -> f64 {
 impl Sampler<'_> {
     /// Visibility of `light` from `point`, and whether the point faces away on an oriented
     /// surface. `seed` fixes the area-light samples for this point.
+    ///
+    /// A two-sided (not oriented) point is lit from the side facing a hard light; an area
+    /// light can straddle the surface's plane, so both sides are sampled and the one that
+    /// sees more of it, by visible fraction, is taken: the rule of the analytic shading
+    /// ([`crate::shade::soft`]) and of the truth, so that comparing them measures sampling
+    /// error, not a different choice of side. The side facing away from all of the emitter
+    /// casts no rays.
     pub fn irradiance(
         &self,
         point: &ReceiverPoint,
         light: &Light,
         seed: u64,
     ) -> (Irradiance, bool) {
+        if !point.oriented && light.kind.is_area() {
+            let [a, b] = [point.normal, -point.normal].map(|normal| {
+                let side = ReceiverPoint {
+                    normal,
+                    oriented: true,
+                    ..*point
+                };
+                self.irradiance(&side, light, seed).0
+            });
+            let pick = match (a.unoccluded > 0.0, b.unoccluded > 0.0) {
+                (true, true) if b.visibility(false) > a.visibility(false) => b,
+                (false, true) => b,
+                (true, _) => a,
+                (false, false) => Irradiance::NONE,
+            };
+            let rays = a.rays + b.rays;
+            return (Irradiance { rays, ..pick }, false);
+        }
         let toward_light = match light.kind {
             LightKind::Directional | LightKind::SoftSun { .. } => -light.direction,
             _ => (light.position - point.position).normalize_or_zero(),
@@ -351,4 +376,75 @@ fn punctual_attenuation(light: &Light, from_light: DVec3, d: f64) -> f64 {
         _ => 1.0,
     };
     range * cone
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::tolerance::EpsilonSpec;
+    use crate::reference::truth::truth_irradiance;
+
+    /// A two-sided sheet at the origin (normal +Z) beside a vertical 1 × 1 emitter that
+    /// straddles its plane, its centre below it; a ledge just below the sheet hides the lower
+    /// part of the emitter. The side facing the emitter's centre (−Z) sees almost nothing,
+    /// the upper side sees its part of the emitter whole.
+    #[test]
+    fn a_two_sided_point_takes_the_side_that_sees_more_of_an_area_light() {
+        let light = Light {
+            name: "straddling".into(),
+            source: crate::scene::LightSource::CommandLine,
+            kind: LightKind::Rect {
+                width: 1.0,
+                height: 1.0,
+            },
+            color: DVec3::ONE,
+            intensity: 1.0,
+            position: DVec3::new(1.0, 0.0, -0.2),
+            direction: DVec3::NEG_X,
+            x_axis: DVec3::Y,
+            y_axis: DVec3::Z,
+            range: None,
+            polygon: Vec::new(),
+        };
+        let (z, x0, x1) = (-0.01, 0.01, 0.95);
+        let ledge = [
+            [
+                DVec3::new(x0, -2.0, z),
+                DVec3::new(x1, -2.0, z),
+                DVec3::new(x1, 2.0, z),
+            ],
+            [
+                DVec3::new(x0, -2.0, z),
+                DVec3::new(x1, 2.0, z),
+                DVec3::new(x0, 2.0, z),
+            ],
+        ];
+        let bvh = Bvh::build(&ledge);
+        let tolerance = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 3.0);
+        let sampler = Sampler {
+            occluders: &bvh,
+            tolerance: &tolerance,
+            area_samples: 1024,
+        };
+        let at = |normal: DVec3, oriented: bool| ReceiverPoint {
+            position: DVec3::ZERO,
+            normal,
+            oriented,
+        };
+        let seed = 11;
+        let (below, _) = sampler.irradiance(&at(DVec3::NEG_Z, true), &light, seed);
+        let (above, _) = sampler.irradiance(&at(DVec3::Z, true), &light, seed);
+        assert!(below.visibility(false) < 0.05, "{below:?}");
+        assert!(above.visibility(false) > 0.99, "{above:?}");
+        // Either way the sheet's normal points, the upper side is taken, and the truth takes
+        // the same value.
+        for normal in [DVec3::Z, DVec3::NEG_Z] {
+            let (two_sided, away) = sampler.irradiance(&at(normal, false), &light, seed);
+            assert!(!away);
+            assert_eq!(two_sided.occluded, above.occluded);
+            assert_eq!(two_sided.unoccluded, above.unoccluded);
+            let (truth, _) = truth_irradiance(&sampler, DVec3::ZERO, normal, &light, seed);
+            assert_eq!(truth.visibility(false), two_sided.visibility(false));
+        }
+    }
 }

@@ -30,9 +30,9 @@ pub struct ErrorReport {
 
 /// The truth's irradiance from `light` at a point of a surface of unit normal `normal`
 /// whose orientation is not trusted (the measuring stick must not depend on the output's
-/// winding). A hard light is seen from the side facing it; an area light can straddle the
-/// surface's plane, so the side that sees more of it is taken (the inside of a closed body
-/// sees none), as the analytic shading does ([`crate::shade::soft`]).
+/// winding): a two-sided point, as [`Sampler::irradiance`] treats it (a hard light seen from
+/// the side facing it; of an area light, the side that sees more, as the analytic shading
+/// takes it). The sampled bake uses the same rule on two-sided receivers.
 pub fn truth_irradiance(
     sampler: &Sampler,
     position: DVec3,
@@ -45,30 +45,7 @@ pub fn truth_irradiance(
         normal,
         oriented: false,
     };
-    if !light.kind.is_area() {
-        return sampler.irradiance(&point, light, seed);
-    }
-    let sides = [normal, -normal].map(|n| {
-        let p = ReceiverPoint {
-            normal: n,
-            oriented: true,
-            ..point
-        };
-        sampler.irradiance(&p, light, seed).0
-    });
-    let lit: Vec<_> = sides.iter().filter(|i| i.unoccluded > 0.0).collect();
-    match lit.as_slice() {
-        [] => (Irradiance::NONE, false),
-        [one] => (**one, false),
-        [a, b, ..] => (
-            if b.visibility(false) > a.visibility(false) {
-                **b
-            } else {
-                **a
-            },
-            false,
-        ),
-    }
+    sampler.irradiance(&point, light, seed)
 }
 
 /// Compares `baked` with the truth at `n` points drawn by area over the baked triangles

@@ -129,3 +129,41 @@ pub(crate) fn downward_area_light(kind: super::LightKind, at: glam::DVec3) -> su
         polygon: Vec::new(),
     }
 }
+
+/// The two triangles of a quad from its corners in order.
+pub(crate) fn quad_of(p: [glam::DVec3; 4]) -> [[glam::DVec3; 3]; 2] {
+    [[p[0], p[1], p[2]], [p[0], p[2], p[3]]]
+}
+
+/// A closed room [−1, 1] × [0, 2] × [−1, 1], two triangles per wall, floor first, then the
+/// triangles `inside`.
+pub(crate) fn closed_room(inside: &[[glam::DVec3; 3]]) -> Vec<[glam::DVec3; 3]> {
+    let c = glam::DVec3::new;
+    let mut tris = Vec::new();
+    for y in [0.0, 2.0] {
+        tris.extend(quad_of([
+            c(-1., y, -1.),
+            c(1., y, -1.),
+            c(1., y, 1.),
+            c(-1., y, 1.),
+        ]));
+    }
+    for x in [-1.0, 1.0] {
+        tris.extend(quad_of([
+            c(x, 0., -1.),
+            c(x, 2., -1.),
+            c(x, 2., 1.),
+            c(x, 0., 1.),
+        ]));
+    }
+    for z in [-1.0, 1.0] {
+        tris.extend(quad_of([
+            c(-1., 0., z),
+            c(1., 0., z),
+            c(1., 2., z),
+            c(-1., 2., z),
+        ]));
+    }
+    tris.extend_from_slice(inside);
+    tris
+}

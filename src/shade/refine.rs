@@ -9,7 +9,10 @@
 //! where a hard shadow jumps — sees the same mark and splits at the bit-identical midpoint:
 //! the output stays crack-free, with no T-junctions. Each triangle is re-triangulated by its
 //! number of marked edges (1: two triangles, 2: three, 3: four). Levels repeat up to a depth,
-//! and edges shorter than 2ε or a thousandth of the scene diagonal are never split.
+//! and edges shorter than 2ε or a thousandth of the scene diagonal × tolerance / 0.01 are
+//! never split. A triangle longer than 1% of the diagonal is probed whatever its corners say,
+//! and split outright while an occluder shorter than it meets its shaft to an emitter (a
+//! shadow could hide between its probes).
 //! Evaluations of a level run in parallel; their order, and so the output, is fixed.
 
 use std::collections::HashMap;
@@ -18,7 +21,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::soft::SoftShader;
+use super::soft::{Shaft, SoftShader};
 use crate::baked::VertexRecipe;
 use crate::reference::subdivide::eval;
 use crate::reference::ReceiverPoint;
@@ -30,7 +33,8 @@ pub struct RefineOptions {
     /// Edges shorter than this are not split (scene units).
     pub min_edge: f64,
     /// Triangles whose corner values agree within `tolerance / 8` and whose longest edge is
-    /// shorter than this are taken as uniform and not probed (scene units).
+    /// shorter than this are taken as uniform and not probed; longer ones are probed, and
+    /// split while a shorter occluder is in their shaft (scene units).
     pub probe_size: f64,
     pub max_depth: u32,
     /// Stop refining an instance once it has this many triangles.
@@ -40,9 +44,13 @@ pub struct RefineOptions {
 impl RefineOptions {
     pub const DEFAULT_TOLERANCE: f64 = 0.01;
     pub const MAX_DEPTH: u32 = 10;
-    /// Shortest edge split, as a fraction of the scene diagonal (and at least 2ε): where
-    /// penumbrae close to nothing (contact lines) the value is steep at any scale, and
-    /// splitting below this adds triangles that the mean error no longer sees.
+    /// Shortest edge split at the default tolerance, as a fraction of the scene diagonal (and
+    /// at least 2ε), in proportion to the tolerance: where penumbrae close to nothing
+    /// (contact lines, creases whose two faces share vertices but see the light differently)
+    /// the value jumps at any scale, so interpolation misses it by more than any tolerance in
+    /// a strip along the jump as wide as the shortest edges; the error it leaves is in
+    /// proportion to that width, so the width follows the tolerance (at a fixed floor, a
+    /// closed room's box edges cost the same 50,000 triangles at every tolerance).
     pub const MIN_EDGE_REL: f64 = 1e-3;
     /// `probe_size` as a fraction of the scene diagonal.
     pub const PROBE_REL: f64 = 0.01;
@@ -50,7 +58,8 @@ impl RefineOptions {
     pub fn new(tolerance: f64, eps: f64, scene_diagonal: f64) -> RefineOptions {
         RefineOptions {
             tolerance,
-            min_edge: (2.0 * eps).max(Self::MIN_EDGE_REL * scene_diagonal),
+            min_edge: (2.0 * eps)
+                .max(Self::MIN_EDGE_REL * (tolerance / Self::DEFAULT_TOLERANCE) * scene_diagonal),
             probe_size: Self::PROBE_REL * scene_diagonal,
             max_depth: Self::MAX_DEPTH,
             max_triangles: 4_000_000,
@@ -202,23 +211,34 @@ pub fn refine(
                 continue;
             }
             let face = mesh.faces[t];
-            if longest >= opts.probe_size {
-                // Large: probes could miss a whole shadow inside it. Split while anything
-                // can come between it and an emitter; leave it when nothing can.
-                if soft_lights.iter().any(|&l| shader.shaft_occupied(&p, l)) {
-                    forced.push(t);
-                } else {
-                    continue;
-                }
+            // Large: probes could miss a whole shadow inside it, cast by something smaller
+            // than it between it and an emitter: split while there is one; leave it when
+            // nothing can come between. (The shadow of a larger caster reaches past its
+            // edges, where the probes look: in a closed room of big walls nothing is forced.)
+            let shaft = if longest >= opts.probe_size {
+                soft_lights
+                    .iter()
+                    .map(|&l| shader.shaft(&p, l, longest))
+                    .max()
+                    .unwrap_or(Shaft::Clear)
             } else {
-                let uniform = (0..soft_lights.len()).all(|s| {
-                    let v = tri.map(|c| mesh.values[c as usize][soft_lights[s]]);
-                    let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
-                    hi - lo <= tol / 8.0
-                });
-                if uniform {
-                    continue;
+                Shaft::LargeCasters
+            };
+            match shaft {
+                Shaft::Clear => continue,
+                Shaft::SmallCaster => forced.push(t),
+                // Small triangles whose corners agree are uniform; large ones are probed.
+                Shaft::LargeCasters if longest < opts.probe_size => {
+                    let uniform = (0..soft_lights.len()).all(|s| {
+                        let v = tri.map(|c| mesh.values[c as usize][soft_lights[s]]);
+                        let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
+                        hi - lo <= tol / 8.0
+                    });
+                    if uniform {
+                        continue;
+                    }
                 }
+                Shaft::LargeCasters => {}
             }
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
@@ -427,6 +447,98 @@ pub fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Refines `receiver` (triangles, two-sided) under a 0.5 × 0.4 light just below the
+    /// ceiling of [`closed_room`] holding `inside`; the triangle count after.
+    fn refine_in_room(receiver: &[[DVec3; 3]], inside: &[[DVec3; 3]], tolerance: f64) -> usize {
+        use crate::geom::{EpsilonSpec, Tolerance};
+        use crate::scene::testutil::closed_room;
+        let occluders = closed_room(inside);
+        let bvh = crate::accel::Bvh::build(&occluders);
+        let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 12f64.sqrt());
+        let light = crate::scene::testutil::downward_area_light(
+            crate::scene::LightKind::Rect {
+                width: 0.5,
+                height: 0.4,
+            },
+            DVec3::new(0.0, 1.98, 0.0),
+        );
+        let shader = SoftShader::new(std::slice::from_ref(&light), &occluders, &bvh, &tol);
+        let positions: Vec<DVec3> = receiver.iter().flatten().copied().collect();
+        let mut recipes: Vec<VertexRecipe> = (0..positions.len() as u32)
+            .map(VertexRecipe::original)
+            .collect();
+        let mut triangles: Vec<[u32; 3]> = (0..receiver.len() as u32)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect();
+        let normal = |t: &[DVec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+        let mut faces: Vec<(DVec3, bool)> = receiver.iter().map(|t| (normal(t), false)).collect();
+        let mut values: Vec<Vec<f32>> = Vec::new();
+        let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
+        for (v, &position) in positions.iter().enumerate() {
+            let point = ReceiverPoint {
+                position,
+                normal: faces[v / 3].0,
+                oriented: false,
+            };
+            let (irr, away) = shader.irradiance(&point, 0);
+            let value = irr.visibility(away);
+            values.push(vec![value as f32]);
+            irradiance.push(vec![(irr.unoccluded * value, irr.unoccluded)]);
+        }
+        let opts = RefineOptions::new(tolerance, tol.eps, tol.scene_diagonal);
+        let mesh = RefineMesh {
+            positions: &positions,
+            recipes: &mut recipes,
+            triangles: &mut triangles,
+            faces: &mut faces,
+            values: &mut values,
+            irradiance: &mut irradiance,
+        };
+        refine(mesh, &shader, &[0], &opts);
+        triangles.len()
+    }
+
+    #[test]
+    fn walls_of_a_closed_room_force_no_split() {
+        // The floor and a wall, 2.8 m triangles: every wall meets the hull of each of them
+        // and the light, but none can come between; lit without a shadow, they stay whole
+        // (they were split down to 1% of the diagonal: 2 × 4⁷ triangles each).
+        let room = crate::scene::testutil::closed_room(&[]);
+        let (floor, wall) = (&room[0..2], &room[4..6]);
+        for receiver in [floor, wall] {
+            assert_eq!(refine_in_room(receiver, &[], 0.01), 2);
+        }
+    }
+
+    #[test]
+    fn a_jump_costs_triangles_in_proportion_to_the_tolerance() {
+        // The floor around a 0.4 m block standing on it: under the block the floor sees
+        // nothing, beside it half the light. Interpolation misses such a jump by more than
+        // any tolerance, so its strip of shortest edges decides the count, and that strip
+        // narrows as the tolerance tightens.
+        let c = DVec3::new;
+        let mut block: Vec<[DVec3; 3]> = Vec::new();
+        let corners = [
+            c(-0.2, 0.0, -0.2),
+            c(0.2, 0.0, -0.2),
+            c(0.2, 0.0, 0.2),
+            c(-0.2, 0.0, 0.2),
+        ];
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let up = DVec3::Y * 0.4;
+            block.extend(crate::scene::testutil::quad_of([a, b, b + up, a + up]));
+        }
+        block.extend(crate::scene::testutil::quad_of(
+            corners.map(|p| p + DVec3::Y * 0.4),
+        ));
+        let floor = &crate::scene::testutil::closed_room(&[])[0..2];
+        let loose = refine_in_room(floor, &block, 0.04);
+        let tight = refine_in_room(floor, &block, 0.01);
+        assert!(loose > 2, "the block's shadow is refined: {loose}");
+        assert!(2 * loose < tight, "0.04: {loose} triangles, 0.01: {tight}");
+    }
 
     #[test]
     fn mid_recipe_merges_sources() {

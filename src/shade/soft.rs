@@ -55,6 +55,17 @@ pub struct SoftShader<'a> {
     union: Union,
 }
 
+/// What [`SoftShader::shaft`] finds between a receiving triangle and an emitter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Shaft {
+    /// Nothing can come between: the triangle is wholly lit.
+    Clear,
+    /// Only occluders at least as large as asked.
+    LargeCasters,
+    /// An occluder smaller than asked.
+    SmallCaster,
+}
+
 /// What the occluders' projections are handed to the polygon union as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Union {
@@ -245,15 +256,17 @@ impl<'a> SoftShader<'a> {
         }
     }
 
-    /// Whether anything can shadow part of the triangle `tri` from soft light `l`: an
-    /// occluder triangle meets the convex hull of `tri` and the emitter (for a soft sun, of
-    /// `tri` swept along its cone of directions across the scene), not counting triangles in
-    /// the plane of `tri` or of the emitter (they cannot come between). Conservative: the
-    /// emitter stands for its bounding rectangle, and a triangle is "in" unless one hull plane
-    /// has all its corners outside.
-    pub fn shaft_occupied(&self, tri: &[DVec3; 3], l: usize) -> bool {
+    /// What can shadow part of the triangle `tri` from soft light `l`: the occluder
+    /// triangles that meet the convex hull of `tri` and the emitter (for a soft sun, of `tri`
+    /// swept along its cone of directions across the scene), not counting triangles in the
+    /// plane of `tri` or of the emitter, nor triangles whose plane has the whole hull on one
+    /// side (they cannot come between); [`Shaft::SmallCaster`] when one of them has its
+    /// longest edge shorter than `small` (scene units). Conservative: the emitter stands for
+    /// its bounding rectangle, and a triangle is "in" unless one hull plane has all its
+    /// corners outside.
+    pub fn shaft(&self, tri: &[DVec3; 3], l: usize, small: f64) -> Shaft {
         let Some(e) = self.emitters.get(l).and_then(Option::as_ref) else {
-            return false;
+            return Shaft::Clear;
         };
         let (_, _, rect) = bounding_rect(&e.polygon);
         let mut pts: Vec<DVec3> = tri.to_vec();
@@ -299,7 +312,7 @@ impl<'a> SoftShader<'a> {
             }
         }
         if planes.is_empty() {
-            return true;
+            return Shaft::SmallCaster;
         }
         let in_plane = |t: &[DVec3; 3], n: DVec3, d: f64| {
             n != DVec3::ZERO && t.iter().all(|p| (n.dot(*p) - d).abs() <= slack * 4.0)
@@ -318,9 +331,9 @@ impl<'a> SoftShader<'a> {
                 n.dot(x) <= *d
             })
         };
-        let mut found = false;
+        let mut found = Shaft::Clear;
         self.bvh.query_where(box_in, |id| {
-            if found {
+            if found == Shaft::SmallCaster {
                 return;
             }
             let t = &self.triangles[id as usize];
@@ -330,7 +343,17 @@ impl<'a> SoftShader<'a> {
             if in_plane(t, rn, rd) || (!e.distant && in_plane(t, en, ed)) {
                 return;
             }
-            found = true;
+            if beside_hull(t, &pts, slack) {
+                return;
+            }
+            let longest = (0..3)
+                .map(|k| (t[(k + 1) % 3] - t[k]).length())
+                .fold(0.0, f64::max);
+            found = if longest < small {
+                Shaft::SmallCaster
+            } else {
+                Shaft::LargeCasters
+            };
         });
         found
     }
@@ -558,6 +581,24 @@ impl<'a> SoftShader<'a> {
     }
 }
 
+/// Whether the hull of `pts` lies on one closed side of the plane of triangle `t` (within
+/// `slack`, a rounding bound): then no segment between two points of the hull crosses that
+/// plane, so `t` can hide nothing in it. A wall of a closed room has the whole room on its
+/// inner side, however much of the room's hull it touches.
+fn beside_hull(t: &[DVec3; 3], pts: &[DVec3], slack: f64) -> bool {
+    let Some(n) = (t[1] - t[0]).cross(t[2] - t[0]).try_normalize() else {
+        return false;
+    };
+    let d = n.dot(t[0]);
+    let (mut above, mut below) = (false, false);
+    for p in pts {
+        let s = n.dot(*p) - d;
+        above |= s > slack;
+        below |= s < -slack;
+    }
+    !(above && below)
+}
+
 /// The bounding rectangle of a non-empty 2-D polygon: its low and high corners, and its
 /// four corners counter-clockwise from the low one.
 fn bounding_rect(poly: &[DVec2]) -> (DVec2, DVec2, [DVec2; 4]) {
@@ -580,6 +621,7 @@ mod tests {
     use super::*;
     use crate::geom::EpsilonSpec;
     use crate::reference::Sampler;
+    use crate::scene::testutil::quad_of;
     use crate::scene::LightKind;
 
     fn rect_light(w: f64, h: f64, at: DVec3) -> Light {
@@ -683,6 +725,47 @@ mod tests {
         // Far under the blocker: umbra; far outside: fully lit.
         assert_eq!(soft.irradiance(&up(-3.0, 0.0), 0).0.visibility(false), 0.0);
         assert_eq!(soft.irradiance(&up(3.0, 0.0), 0).0.visibility(false), 1.0);
+    }
+
+    #[test]
+    fn walls_of_a_closed_room_cast_nothing_and_casters_are_sized() {
+        let tol = Tolerance::resolve(EpsilonSpec::Relative(1e-4), 3.5);
+        let light = rect_light(0.5, 0.4, DVec3::new(0.0, 1.98, 0.0));
+        let lights = [light];
+        let floor = quad(0.0, -1.0, 1.0, -1.0, 1.0);
+        let wall = quad_of([
+            DVec3::new(-1.0, 0.0, -1.0),
+            DVec3::new(-1.0, 2.0, -1.0),
+            DVec3::new(-1.0, 2.0, 1.0),
+            DVec3::new(-1.0, 0.0, 1.0),
+        ]);
+        let room = crate::scene::testutil::closed_room;
+        // Every wall touches the hull of a floor or wall triangle and the light, but has the
+        // whole room on one side: it can hide nothing.
+        let empty = room(&[]);
+        let bvh = Bvh::build(&empty);
+        let soft = SoftShader::new(&lights, &empty, &bvh, &tol);
+        for t in floor.iter().chain(&wall) {
+            assert_eq!(soft.shaft(t, 0, f64::INFINITY), Shaft::Clear, "{t:?}");
+        }
+        // A 0.4 m block on the floor is in the floor's shaft: a small caster for the floor's
+        // 2.8 m triangles, not for triangles shorter than its own edges.
+        let mut block: Vec<[DVec3; 3]> = quad(0.4, -0.2, 0.2, -0.2, 0.2).to_vec();
+        block.extend(quad_of([
+            DVec3::new(-0.2, 0.0, 0.2),
+            DVec3::new(0.2, 0.0, 0.2),
+            DVec3::new(0.2, 0.4, 0.2),
+            DVec3::new(-0.2, 0.4, 0.2),
+        ]));
+        let with_block = room(&block);
+        let bvh = Bvh::build(&with_block);
+        let soft = SoftShader::new(&lights, &with_block, &bvh, &tol);
+        let longest = 8f64.sqrt();
+        assert_eq!(soft.shaft(&floor[0], 0, longest), Shaft::SmallCaster);
+        assert_eq!(soft.shaft(&floor[0], 0, 0.5), Shaft::LargeCasters);
+        // The ceiling is behind the light: nothing between.
+        let ceiling = quad(2.0, -1.0, 1.0, -1.0, 1.0);
+        assert_eq!(soft.shaft(&ceiling[0], 0, longest), Shaft::Clear);
     }
 
     #[test]
