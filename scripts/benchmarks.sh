@@ -14,6 +14,8 @@ eps=(--epsilon-rel 1e-5,1e-4,1e-3)
 # Area-light scenes: the analytic bake at each shading tolerance too (hard-light scenes keep
 # the default; a list would collapse to one value there anyway).
 tol=(--tolerance 0.04,0.01,0.005)
+# Area-light truth: 4,096 rays per point (at 256 its noise, ~0.005 mean, was larger than the
+# analytic bake's error, so the tables judged the truth, not the bakes).
 
 if [[ "${EPSBAKE_BENCH_QUICK:-}" == 1 ]]; then
   cargo build --quiet --bin epsbake --example benchmarks_md
@@ -36,13 +38,13 @@ else
   cases=(
     "box_on_plane|box on plane (fixture)|fixtures/box_on_plane.glb|--subdivide-levels 0,1,2,3,4"
     "cube_of_cubes|cube of cubes 10³ (fixture)|fixtures/cube_of_cubes.glb|--subdivide-levels 0,1,2"
-    "rect_light|rect light over plane (fixture, area light)|fixtures/rect_light_over_plane.glb|--subdivide-levels 0,1,2,3 --truth-rays 256 ${tol[*]}"
+    "rect_light|rect light over plane (fixture, area light)|fixtures/rect_light_over_plane.glb|--subdivide-levels 0,1,2,3 --truth-rays 4096 ${tol[*]}"
     "bunny|bunny + ground|$scenes/stanford-bunny/bun_zipper.glb|${sun[*]} --subdivide-levels 0,1,2,3"
     "dandelion|dandelion + ground|$scenes/polyhaven-dandelion_01/dandelion_01.gltf|${sun[*]} --subdivide-levels 0,1,2,3"
     "cactus|cactus_tall + ground|$scenes/kenney-nature/cactus_tall.glb|${sun[*]} --subdivide-levels 0,1,2,3,4"
     "engine|2CylinderEngine + ground|$scenes/2CylinderEngine/2CylinderEngine.glb|${sun[*]} --subdivide-levels 0,1,2"
     "cornell|Cornell box, sun through the open front|$scenes/CornellBox-Original/CornellBox-Original.glb|--sun 0.2,-0.6,-1 --subdivide-levels 0,1,2,3,4"
-    "cornell_emissive|Cornell box, its ceiling light (emissive, area light)|$scenes/CornellBox-Original/CornellBox-Original.glb|--emissive-lights --no-scene-lights --subdivide-levels 0,1,2,3 --truth-rays 256 ${tol[*]}"
+    "cornell_emissive|Cornell box, its ceiling light (emissive, area light)|$scenes/CornellBox-Original/CornellBox-Original.glb|--emissive-lights --no-scene-lights --subdivide-levels 0,1,2,3 --truth-rays 4096 ${tol[*]}"
   )
 fi
 
