@@ -88,6 +88,23 @@ pub fn output_geometry(
     }
 }
 
+/// The normal a sampled vertex of recipe `r` is shaded with, given its interpolated vertex
+/// normal `smooth`. A vertex inside one input triangle (made by `--subdivide`) lies on that
+/// triangle's plane and takes its normal (turned as `smooth`), as the truth takes the baked
+/// triangle's: interpolated vertex normals tilt the horizon across a flat face (on a box, the
+/// lower half of a side face turned from a light overhead would see it). The input's own
+/// vertices and those on its edges are shared by faces and keep `smooth`.
+fn sampling_normal(positions: &[DVec3], r: &VertexRecipe, smooth: DVec3) -> DVec3 {
+    let inside = r.weight.iter().all(|&w| w > 0.0);
+    let [a, b, c] = r.src.map(|s| positions[s as usize]);
+    let face = (b - a).cross(c - a).normalize_or_zero();
+    match (inside, face.dot(smooth)) {
+        (true, d) if d < 0.0 => -face,
+        (true, d) if d > 0.0 => face,
+        _ => smooth,
+    }
+}
+
 /// Shades the output vertices (`recipes`) of one receiving instance.
 #[allow(clippy::too_many_arguments)]
 pub fn bake_instance(
@@ -114,13 +131,14 @@ pub fn bake_instance(
         .map(|(v, r)| {
             let position = subdivide::eval(&instance.positions, r);
             let welded = r.src.map(|s| mesh.weld.map[s as usize] as usize);
-            let mut normal = DVec3::ZERO;
+            let mut smooth = DVec3::ZERO;
             for (w, weight) in welded.iter().zip(r.weight) {
-                normal += normals.normal[*w] * weight;
+                smooth += normals.normal[*w] * weight;
             }
+            let normal = sampling_normal(&instance.positions, r, smooth.normalize_or_zero());
             let point = ReceiverPoint {
                 position,
-                normal: normal.normalize_or_zero(),
+                normal,
                 oriented: welded.iter().any(|&w| normals.oriented[w]),
             };
             let mut vis = Vec::with_capacity(lights.len());
@@ -164,5 +182,38 @@ pub fn bake_instance(
         factor,
         light_count: lights.len(),
         shadow_rays: rays,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_vertex_inside_an_input_triangle_takes_its_plane() {
+        // A box's side face (the plane x = 0, outward −X) whose corners carry normals averaged
+        // with the top and bottom faces, tilted up and down.
+        let positions = [
+            DVec3::ZERO,
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.0, 0.0, 1.0),
+        ];
+        let smooth = DVec3::new(-1.0, -0.4, 0.1).normalize();
+        let inside = VertexRecipe {
+            src: [0, 1, 2],
+            weight: [0.5, 0.25, 0.25],
+        };
+        assert_eq!(sampling_normal(&positions, &inside, smooth), DVec3::NEG_X);
+        assert_eq!(sampling_normal(&positions, &inside, -smooth), DVec3::X);
+        // On an input edge, or an input vertex: shared by faces, the average stays.
+        let edge = VertexRecipe {
+            src: [0, 1, 2],
+            weight: [0.5, 0.5, 0.0],
+        };
+        assert_eq!(sampling_normal(&positions, &edge, smooth), smooth);
+        assert_eq!(
+            sampling_normal(&positions, &VertexRecipe::original(1), smooth),
+            smooth
+        );
     }
 }
