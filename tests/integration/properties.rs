@@ -633,21 +633,7 @@ fn coplanar_edges_in_one_swath_plane_share_one_boundary() {
     let r = truth(&scene, &bake, 0, 20_000);
     assert_eq!(r.misclassified_far, 0, "{r:?}");
 
-    let ground = scene
-        .instances
-        .iter()
-        .position(|i| i.node_name == "Ground")
-        .unwrap();
-    let y = scene.instances[ground]
-        .positions
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::INFINITY, f64::min);
-    // World x, z; the ground's origin-relative height.
-    let at = |x: f64, z: f64| {
-        let p = DVec3::new(x - scene.origin.x, y, z - scene.origin.z);
-        crate::robust::value_at(&scene, &bake, ground, 0, p).expect("on the ground")
-    };
+    let at = crate::robust::ground_value_at(&scene, &bake);
     let off = 4.0 * bake.tolerance.eps;
     // Along the shared boundary: the upper box's shadow, the overlap, the lower box's.
     for z in [0.0, 0.6, 1.2, 1.22, 1.24, 1.6, 2.1] {

@@ -230,6 +230,28 @@ pub(crate) fn value_at(
     None
 }
 
+/// The baked value of light 0 on the fixture's node "Ground" at world (x, z), its top
+/// taken as the ground's lowest vertex (origin-relative).
+pub(crate) fn ground_value_at<'a>(
+    scene: &'a Scene,
+    bake: &'a Bake,
+) -> impl Fn(f64, f64) -> f64 + 'a {
+    let ground = scene
+        .instances
+        .iter()
+        .position(|i| i.node_name == "Ground")
+        .expect("ground");
+    let y = scene.instances[ground]
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    move |x: f64, z: f64| {
+        let p = DVec3::new(x - scene.origin.x, y, z - scene.origin.z);
+        value_at(scene, bake, ground, 0, p).expect("on the ground")
+    }
+}
+
 /// ∫ value dA over the output triangles of `light`: the lit area.
 pub(crate) fn lit_area(scene: &Scene, bake: &Bake, light: usize) -> f64 {
     output_triangles(scene, bake, light)
@@ -302,20 +324,7 @@ fn cube_of_cubes_10_with_the_sun_along_the_grid() {
     // The ground under the block's footprint (x, z ∈ [−7, 7]) sees no light between the
     // columns: the 0.5 m gaps are open along the light, so they are lit, and the cubes'
     // shadows are exact squares. A point under a column centre is dark, a gap centre lit.
-    let ground = scene
-        .instances
-        .iter()
-        .position(|i| i.node_name == "Ground")
-        .expect("ground");
-    let y = scene.instances[ground]
-        .positions
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::INFINITY, f64::min);
-    let at = |x: f64, z: f64| {
-        let p = DVec3::new(x, y, z) - DVec3::new(scene.origin.x, 0.0, scene.origin.z);
-        value_at(&scene, &bake, ground, 0, DVec3::new(p.x, y, p.z)).expect("on the ground")
-    };
+    let at = ground_value_at(&scene, &bake);
     let first = -6.75; // the first column's centre: centres 1.5 m apart around 0
     for i in 0..10 {
         let c = first + 1.5 * i as f64;
