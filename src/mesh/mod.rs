@@ -110,6 +110,18 @@ pub struct Prepared {
     pub summary: TopologySummary,
 }
 
+/// A test scene: each mesh (positions, triangles) prepared as an instance, welded exactly.
+#[cfg(test)]
+pub(crate) fn prepared_exact(meshes: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> Prepared {
+    Prepared {
+        instances: meshes
+            .iter()
+            .map(|(p, t)| prepare_instance(p, t, 0.0))
+            .collect(),
+        ..Default::default()
+    }
+}
+
 /// Prepares every instance of `scene` (in parallel over instances; the result does not depend
 /// on the thread count). `weld_tolerance` is a length in scene units (0 = exact welding).
 pub fn prepare(scene: &Scene, weld_tolerance: f64) -> Prepared {

@@ -277,7 +277,7 @@ fn grazed_from_edge(v: DVec3, wedges: &[[DVec3; 2]], edge: (DVec3, DVec3), eps: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{prepare_instance, Prepared};
+    use crate::mesh::{prepared_exact, Prepared};
     use crate::scene::LightKind;
 
     const EPS: f64 = 1e-4;
@@ -299,14 +299,7 @@ mod tests {
 
     /// A 4 × 4 ground at y = 0 and a 1 × 1 square occluder at y = 1, all receiving.
     fn scene() -> Prepared {
-        let instances = [square(2.0, 0.0), square(0.5, 1.0)]
-            .iter()
-            .map(|(p, t)| prepare_instance(p, t, 0.0))
-            .collect();
-        Prepared {
-            instances,
-            ..Default::default()
-        }
+        prepared_exact(&[square(2.0, 0.0), square(0.5, 1.0)])
     }
 
     fn events(lights: &[Light]) -> (Vec<Discontinuity>, VisibilityStats) {
@@ -397,14 +390,7 @@ mod tests {
     fn wedge_segments(
         occluder: (Vec<DVec3>, Vec<[u32; 3]>),
     ) -> Vec<((DVec3, DVec3), Vec<Discontinuity>)> {
-        let (ground, ground_tris) = square(10.0, 0.0);
-        let p = Prepared {
-            instances: vec![
-                prepare_instance(&ground, &ground_tris, 0.0),
-                prepare_instance(&occluder.0, &occluder.1, 0.0),
-            ],
-            ..Default::default()
-        };
+        let p = prepared_exact(&[square(10.0, 0.0), occluder]);
         let faces = SceneFaces::new(&p, &[0], &[1], 30.0);
         let c = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
             .map(|(x, z)| DVec3::new(x, 2.0, z));

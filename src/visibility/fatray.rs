@@ -719,21 +719,9 @@ impl Caster<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{prepare_instance, Prepared};
+    use crate::mesh::{prepared_exact as prepared, Prepared};
 
     const EPS: f64 = 0.01;
-
-    /// A prepared scene of meshes (positions, triangles), all occluders and receivers.
-    fn prepared(meshes: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> Prepared {
-        let instances = meshes
-            .iter()
-            .map(|(p, t)| prepare_instance(p, t, 0.0))
-            .collect();
-        Prepared {
-            instances,
-            ..Default::default()
-        }
-    }
 
     fn scene(p: &Prepared) -> SceneFaces<'_> {
         let all: Vec<usize> = (0..p.instances.len()).collect();

@@ -1179,7 +1179,7 @@ fn push_with_range(frame: &SwathFrame, mut seg: PlaneSegment, out: &mut Vec<Plan
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{prepare_instance, Prepared};
+    use crate::mesh::{prepare_instance, prepared_exact, Prepared};
 
     /// The pieces of the swath of the occluder edge from (0, 1, 0) to (1, 1, 0) under a sun
     /// straight down, over receivers that put events 0.6 s-tolerances apart along it (so
@@ -1327,12 +1327,9 @@ mod tests {
     ) -> (Vec<SwathPiece>, VisibilityStats) {
         let v = DVec3::new;
         let occluder = [v(0., 1., 0.), v(1., 1., 0.), v(1., 1., 1.), v(0., 1., 1.)];
-        let mut instances = vec![prepare_instance(&occluder, &[[0, 1, 2], [0, 2, 3]], 0.0)];
-        instances.extend(others.iter().map(|(p, t)| prepare_instance(p, t, 0.0)));
-        let prepared = Prepared {
-            instances,
-            ..Default::default()
-        };
+        let mut meshes = vec![(occluder.to_vec(), vec![[0, 1, 2], [0, 2, 3]])];
+        meshes.extend(others.iter().cloned());
+        let prepared = prepared_exact(&meshes);
         let faces = SceneFaces::new(&prepared, receivers, occluders, 10.0);
         let mesh = &prepared.instances[0];
         let at = |w: u32| mesh.weld.positions[w as usize];
