@@ -3,7 +3,9 @@
 //! or two random suns. Case counts are small so that CI stays fast; the scenes are tiny.
 //!
 //! - order independence: shuffled triangles (with rotated corners) and swapped lights give
-//!   the same output size and the same lit area per light;
+//!   the same output size and the same lit area per light; so does the scene as soup;
+//! - scale and offset invariance: ×1e-3, ×1e3 (ε relative) and a 1e6 offset give the same
+//!   output topology;
 //! - determinism: 1 and 2 worker threads give identical baked primitives;
 //! - crack-free, values in [0, 1] (no NaN), validator-clean (a few cases);
 //! - ground faces that no shadow boundary crosses are kept whole;
@@ -18,7 +20,8 @@ use serde_json::json;
 
 use crate::bad_input::pack_glb;
 use crate::robust::{
-    analytic, assert_crack_free, assert_values_in_range, lit_area, options, output_size, truth,
+    analytic, assert_crack_free, assert_values_in_range, lit_area, options, output_size, soup,
+    truth,
 };
 use crate::util::*;
 
@@ -74,6 +77,11 @@ const GROUND_CELLS: usize = 6;
 /// The scene as a GLB: `Ground` (a grid at y = 0) and `Box0…` nodes. No lights (suns are
 /// given to the bake).
 fn scene_glb(boxes: &[BoxDesc]) -> Vec<u8> {
+    scene_glb_under(boxes, None)
+}
+
+/// [`scene_glb`], its nodes children of `root` (a node with a transform) when given.
+fn scene_glb_under(boxes: &[BoxDesc], root: Option<serde_json::Value>) -> Vec<u8> {
     let mut bin: Vec<u8> = Vec::new();
     let mut views = Vec::new();
     let mut accessors = Vec::new();
@@ -139,9 +147,15 @@ fn scene_glb(boxes: &[BoxDesc]) -> Vec<u8> {
             BOX_TRIANGLES.iter().flatten().copied().collect(),
         );
     }
+    let mut roots: Vec<usize> = (0..nodes.len()).collect();
+    if let Some(mut r) = root {
+        r["children"] = json!(roots);
+        nodes.push(r);
+        roots = vec![nodes.len() - 1];
+    }
     let doc = json!({
         "asset": {"version": "2.0", "generator": "epsbake properties test"},
-        "scene": 0, "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "scene": 0, "scenes": [{"nodes": roots}],
         "nodes": nodes, "meshes": meshes, "accessors": accessors, "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
     });
@@ -149,8 +163,12 @@ fn scene_glb(boxes: &[BoxDesc]) -> Vec<u8> {
 }
 
 fn scene_of(boxes: &[BoxDesc]) -> Scene {
+    scene_under(boxes, None)
+}
+
+fn scene_under(boxes: &[BoxDesc], root: Option<serde_json::Value>) -> Scene {
     let path = std::path::Path::new("/nonexistent-epsbake/generated.glb");
-    GltfFile::from_slice(path, &scene_glb(boxes))
+    GltfFile::from_slice(path, &scene_glb_under(boxes, root))
         .and_then(epsbake::scene::load_file)
         .unwrap()
 }
@@ -405,6 +423,45 @@ proptest! {
             let (x, y) = (lit_area(&scene, &ab, l), lit_area(&scene, &ba, m));
             prop_assert!((x - y).abs() <= 1e-9 * x.max(1.0), "light {}: {} vs {}", l, x, y);
         }
+    }
+
+    /// Issue 3's invariance on generated scenes: the same output topology (triangles and
+    /// vertices per primitive) when the scene and ε are scaled together by 1e-3 or 1e3
+    /// (ε relative to the scene, the default) or the scene is moved 1e6 away.
+    #[test]
+    fn scale_and_offset_do_not_change_the_topology(
+        boxes in prop::collection::vec(box_strategy(), 1..4),
+        sun in sun_strategy(),
+        variant in 0..3usize,
+    ) {
+        let root = [
+            json!({"scale": [1e-3, 1e-3, 1e-3]}),
+            json!({"scale": [1e3, 1e3, 1e3]}),
+            json!({"translation": [1e6, -1e6, 1e6]}),
+        ][variant].clone();
+        let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root.clone())));
+        let o = opts(&[sun]);
+        let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
+        // ε follows the scene's size (and so shows the transform was applied).
+        let k = [1e-3, 1e3, 1.0][variant];
+        prop_assert!((y.tolerance.eps / (k * x.tolerance.eps) - 1.0).abs() < 1e-6);
+        prop_assert_eq!(output_size(&base, &x), output_size(&moved, &y), "{}", root);
+    }
+
+    /// The same scene as triangle soup (every triangle its own three vertices, no
+    /// connectivity) casts the same shadows with the same number of triangles.
+    #[test]
+    fn soup_bakes_like_the_indexed_mesh(
+        boxes in prop::collection::vec(box_strategy(), 1..4),
+        sun in sun_strategy(),
+    ) {
+        let scene = scene_of(&boxes);
+        let twin = soup(&scene);
+        let o = opts(&[sun]);
+        let (x, y) = (analytic(&scene, &o), analytic(&twin, &o));
+        prop_assert_eq!(output_size(&scene, &x).0, output_size(&twin, &y).0);
+        let (p, q) = (lit_area(&scene, &x, 0), lit_area(&twin, &y, 0));
+        prop_assert!((p - q).abs() <= 1e-9 * p.max(1.0), "{} vs {}", p, q);
     }
 
     #[test]
