@@ -830,7 +830,7 @@ fn cad_soup_parts_are_crack_free_and_exact() {
 }
 
 /// A fixture's GLB with every node under a new root node `root` (scale or translation).
-fn under_root(name: &str, root: Value) -> Scene {
+pub(crate) fn under_root(name: &str, root: Value) -> Scene {
     let bytes = std::fs::read(fixture(name)).unwrap();
     let (mut j, bin) = split_glb(&bytes);
     let s = j["scene"].as_u64().unwrap_or(0) as usize;

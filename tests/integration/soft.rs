@@ -268,3 +268,39 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     );
     assert_eq!(no, ni);
 }
+
+/// Issue 4's invariants under scale and offset: the rect-light fixture scaled by 1e-3 and
+/// 1e3 (ε relative, the light's size scaled with its node) and moved 1e6 away bakes to the
+/// same refined topology (triangles and vertices per primitive, so the refinement decided
+/// every split alike) with the same values to f32 rounding.
+#[test]
+fn soft_bake_is_scale_and_offset_invariant() {
+    use crate::robust::{output_size, under_root};
+    let name = "rect_light_over_plane.glb";
+    let opts = analytic(0.02);
+    let bake =
+        |scene: &epsbake::scene::Scene| epsbake::bake(scene, &opts, &NoProgress).expect("bake");
+    let base_scene = epsbake::scene::load(&fixture(name)).unwrap();
+    let base = bake(&base_scene);
+    let reference = output_size(&base_scene, &base);
+    for (root, k) in [
+        (serde_json::json!({"scale": [1e-3, 1e-3, 1e-3]}), 1e-3),
+        (serde_json::json!({"scale": [1e3, 1e3, 1e3]}), 1e3),
+        (serde_json::json!({"translation": [1e6, -1e6, 1e6]}), 1.0),
+    ] {
+        let scene = under_root(name, root.clone());
+        let moved = bake(&scene);
+        let ratio = moved.tolerance.eps / (k * base.tolerance.eps);
+        assert!((ratio - 1.0).abs() < 1e-6, "{root}: ε ratio {ratio}");
+        assert_eq!(output_size(&scene, &moved), reference, "{root}");
+        for (a, b) in base.primitives.iter().zip(&moved.primitives) {
+            let worst = a
+                .factor
+                .iter()
+                .zip(&b.factor)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst <= 1e-5, "{root}: values differ by {worst}");
+        }
+    }
+}
