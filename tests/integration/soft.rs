@@ -304,3 +304,22 @@ fn soft_bake_is_scale_and_offset_invariant() {
         }
     }
 }
+
+/// The rect-light fixture as triangle soup (no shared vertices) refines to the same number
+/// of triangles with the same lit energy: the ε weld restores the connectivity the
+/// refinement's shared-edge splits rely on.
+#[test]
+fn soft_bake_of_soup_matches_the_indexed_mesh() {
+    use crate::robust::{lit_area, output_size, soup};
+    let scene = epsbake::scene::load(&fixture("rect_light_over_plane.glb")).unwrap();
+    let twin = soup(&scene);
+    let opts = analytic(0.02);
+    let a = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+    let b = epsbake::bake(&twin, &opts, &NoProgress).expect("bake");
+    assert_eq!(output_size(&scene, &a).0, output_size(&twin, &b).0);
+    let (p, q) = (lit_area(&scene, &a, 0), lit_area(&twin, &b, 0));
+    assert!(
+        (p - q).abs() <= 1e-6 * p.max(1.0),
+        "lit {p} indexed, {q} as soup"
+    );
+}
