@@ -1,13 +1,12 @@
 //! Far points wrong and the misclassified area fraction of the analytic bake of real scenes
 //! on a ground plane under a sun, at several ε (issue 3's measurement; the table in
-//! ROBUSTNESS.md). Same truth as the tests (`reference::truth::compare`: 64 samples, guard
-//! 3ε, seed 42). `EPSBAKE_DEBUG_TRUTH=1` prints the misclassified far points.
+//! ROBUSTNESS.md). Same truth as the tests (`Bake::truth_check`: 64 samples, guard 3ε, seed
+//! 42). `EPSBAKE_DEBUG_TRUTH=1` prints the misclassified far points.
 //!
 //! `cargo run --release --example far_wrong -- [--points N] [--eps LIST] FILE...`
 
 use std::time::Instant;
 
-use epsbake::accel::Bvh;
 use epsbake::geom::{DVec3, EpsilonSpec};
 use epsbake::{BakeOptions, Method, NoProgress};
 
@@ -51,29 +50,8 @@ fn main() {
             let t = Instant::now();
             let bake = epsbake::bake(&scene, &opts, &NoProgress).unwrap_or_else(|e| panic!("{e}"));
             let seconds = t.elapsed().as_secs_f64();
-            let tris: usize = bake
-                .primitives
-                .iter()
-                .map(|b| {
-                    b.geometry
-                        .mesh(&scene.instances[b.instance].triangles)
-                        .1
-                        .len()
-                })
-                .sum();
-            let bvh = Bvh::build(&bake.plan.occluder_triangles(&scene));
-            let r = epsbake::reference::truth::compare(
-                &scene,
-                &bake.primitives,
-                &bake.lights,
-                0,
-                &bvh,
-                &bake.tolerance,
-                64,
-                points,
-                3.0 * bake.tolerance.eps,
-                42,
-            );
+            let tris = bake.output_triangles(&scene);
+            let r = bake.truth_check(&scene, 0, points);
             let name = std::path::Path::new(file)
                 .file_name()
                 .unwrap()

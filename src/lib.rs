@@ -196,6 +196,46 @@ pub struct Bake {
     pub bake_s: f64,
 }
 
+impl Bake {
+    /// Output triangles over every baked primitive (re-facetized or passed through).
+    pub fn output_triangles(&self, scene: &Scene) -> usize {
+        self.primitives
+            .iter()
+            .map(|b| {
+                b.geometry
+                    .mesh(&scene.instances[b.instance].triangles)
+                    .1
+                    .len()
+            })
+            .sum()
+    }
+
+    /// Issue 3's measuring stick, as the tests and `examples/far_wrong.rs` use it: light
+    /// `light` against the sampled truth ([`reference::truth::compare`]) at `points` random
+    /// points on the receivers (seed 42), 64 rays per point, a point within 3ε of a true
+    /// boundary counting as near.
+    pub fn truth_check(
+        &self,
+        scene: &Scene,
+        light: usize,
+        points: usize,
+    ) -> reference::truth::ErrorReport {
+        let occluders = Bvh::build(&self.plan.occluder_triangles(scene));
+        reference::truth::compare(
+            scene,
+            &self.primitives,
+            &self.lights,
+            light,
+            &occluders,
+            &self.tolerance,
+            64,
+            points,
+            3.0 * self.tolerance.eps,
+            42,
+        )
+    }
+}
+
 /// Prepare, plan and bake a loaded scene.
 pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Result<Bake, BakeError> {
     if opts.sampled.subdivide > reference::subdivide::MAX_LEVEL {

@@ -8,7 +8,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use epsbake::accel::Bvh;
 use epsbake::baked::BakedGeometry;
 use epsbake::geom::{DVec3, EpsilonSpec};
 use epsbake::reference::subdivide::eval;
@@ -43,19 +42,7 @@ pub(crate) fn analytic(scene: &Scene, opts: &BakeOptions) -> Bake {
 
 /// The bake of light `light` against the sampled truth at `points` random points, guard 3ε.
 pub(crate) fn truth(scene: &Scene, bake: &Bake, light: usize, points: usize) -> ErrorReport {
-    let bvh = Bvh::build(&bake.plan.occluder_triangles(scene));
-    epsbake::reference::truth::compare(
-        scene,
-        &bake.primitives,
-        &bake.lights,
-        light,
-        &bvh,
-        &bake.tolerance,
-        64,
-        points,
-        3.0 * bake.tolerance.eps,
-        42,
-    )
+    bake.truth_check(scene, light, points)
 }
 
 /// An output triangle: its corners (world minus origin) and its corners' values.
