@@ -1,4 +1,4 @@
-//! The sweep's plots: mean error against time and against output triangles, the analytic
+//! The sweep's plots: mean error against time and against output triangles (log axes), the analytic
 //! bake (one point per ε) and the sampled baseline (one point per `--subdivide` level) on
 //! the same axes. plotters' bitmap backend into memory, text with an embedded font (no
 //! system font library), PNG through [`Image::to_png`].
@@ -96,8 +96,36 @@ fn plot(
     } else {
         (x_min / 1.6, x_max * 1.6)
     };
+    // Log error axis: the methods' errors differ by orders of magnitude. It spans at most
+    // four decades below the largest error; a smaller error (an exact bake's rounding
+    // noise, or 0) is drawn on the floor, labelled so. Headroom above the largest error
+    // keeps the legend (upper right: the sampled curve falls from the upper left) clear.
     let y_max = all.iter().map(|p| p.1).fold(0.0f64, f64::max);
-    let y_max = if y_max > 0.0 { y_max * 1.2 } else { 1e-3 };
+    let y_min = all
+        .iter()
+        .map(|p| p.1)
+        .filter(|&e| e > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let (y_floor, y_max) = if y_max > 0.0 {
+        ((y_min / 3.0).max(y_max * 1e-4), y_max * 8.0)
+    } else {
+        (1e-6, 1e-3)
+    };
+    let on_axis = |points: Vec<(f64, f64, String)>| -> Vec<(f64, f64, String)> {
+        points
+            .into_iter()
+            .map(|(x, e, l)| {
+                if e >= y_floor {
+                    (x, e, l)
+                } else if e > 0.0 {
+                    (x, y_floor, format!("{l} (<{y_floor:.0e})"))
+                } else {
+                    (x, y_floor, format!("{l} (0)"))
+                }
+            })
+            .collect()
+    };
+    let (analytic, sampled) = (on_axis(analytic), on_axis(sampled));
     let err = |e: &dyn std::fmt::Display| e.to_string();
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
@@ -107,19 +135,22 @@ fn plot(
             .margin(12)
             .x_label_area_size(42)
             .y_label_area_size(72)
-            .build_cartesian_2d((x_min..x_max).log_scale(), 0f64..y_max)
+            .build_cartesian_2d(
+                (x_min..x_max).log_scale(),
+                (y_floor / 1.6..y_max).log_scale(),
+            )
             .map_err(|e| err(&e))?;
         chart
             .configure_mesh()
             .x_desc(x_desc)
-            .y_desc("mean |baked - truth|")
+            .y_desc("mean |baked - truth| (log)")
             .label_style((FONT, 13))
             .x_labels(8)
             .y_labels(8)
             .light_line_style(RGBColor(238, 238, 238))
             .x_label_formatter(&|x| format!("{x:.3e}"))
             .axis_desc_style((FONT, 14))
-            .y_label_formatter(&|y| format!("{y:.4}"))
+            .y_label_formatter(&|y| format!("{y:.1e}"))
             .draw()
             .map_err(|e| err(&e))?;
         for (points, color, name) in [
@@ -153,6 +184,7 @@ fn plot(
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .label_font((FONT, 13))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
