@@ -1,3 +1,8 @@
+//! Cost of one exact soft evaluation (`SoftShader::evaluate`) on the bunny + ground under
+//! the README's 0.12 m rect light: ms per evaluation and occluder triangles projected per
+//! evaluation, over about 500 input vertices of each instance.
+//! `cargo run --release --example soft_time`.
+
 use epsbake::accel::Bvh;
 use epsbake::{BakeOptions, Method};
 fn main() {
@@ -28,7 +33,7 @@ fn main() {
         let mut proj = 0;
         let mut n = 0;
         let mut vis = 0.0;
-        for (i, p) in ps.iter().enumerate().step_by(step) {
+        for p in ps.iter().step_by(step) {
             let rp = epsbake::reference::ReceiverPoint {
                 position: *p,
                 normal: epsbake::geom::DVec3::Y,
@@ -38,7 +43,6 @@ fn main() {
             proj += st.projected;
             n += 1;
             vis += irr.visibility(false);
-            let _ = i;
         }
         println!(
             "inst {inst}: {n} evals, {:.3} ms/eval, {:.1} projected/eval, mean vis {:.3}",
