@@ -37,6 +37,9 @@ struct PlaneSegment {
     end: [TracePoint; 2],
     /// The segment's range of line parameters s (sorted).
     s_range: [f64; 2],
+    /// The face lies within ε of the plane where it meets it (see [`plane_segment`]): the
+    /// lines land on it but graze it, so it stops none of them.
+    grazing: bool,
 }
 
 /// The lines of a swath besides the points of the segment `a`–`b` that parameterise them.
@@ -411,6 +414,7 @@ fn trace(
         q: [frame.a2, frame.b2],
         end: [TracePoint::Interior(a), TracePoint::Interior(b)],
         s_range: [0.0, 1.0],
+        grazing: false,
     };
     // A wedge: where a line runs along one of the vertex's own faces, the vertex test may
     // change (the line grazes the surface on one side, enters it on the other): a cut.
@@ -645,7 +649,7 @@ fn trace(
         let crossed_before = active.iter().any(|&k| {
             let k = k as usize;
             holds(k, sm)
-                && faces.is_occluder[segments[k].face as usize]
+                && segments[k].occludes(faces)
                 && along_at(k, sm).is_some_and(|along| along < -eps)
         });
         stats.midlines_cast += 1;
@@ -746,7 +750,7 @@ fn trace(
                         }
                     }
                 }
-                if faces.is_occluder[f] && stop_at.is_none() {
+                if seg.occludes(faces) && stop_at.is_none() {
                     stop_at = Some(along + eps);
                 }
             }
@@ -881,7 +885,7 @@ fn hidden_from_light(
     let tau_min = -1.0 + 1e-9;
     let mut covered: Vec<(f64, f64)> = Vec::new();
     for seg in segments {
-        if !faces.is_occluder[seg.face as usize] {
+        if !seg.occludes(faces) {
             continue;
         }
         let (mut lo, mut hi) = (seg.s_range[0].max(0.0), seg.s_range[1].min(1.0));
@@ -963,10 +967,7 @@ fn hidden_in_plane(
         .unwrap_or(0.0)
         .max(0.0);
     segments.iter().any(|seg| {
-        if !faces.is_occluder[seg.face as usize]
-            || ev.s < seg.s_range[0] + s_tol
-            || ev.s > seg.s_range[1] - s_tol
-        {
+        if !seg.occludes(faces) || ev.s < seg.s_range[0] + s_tol || ev.s > seg.s_range[1] - s_tol {
             return false;
         }
         let Some((tau, _)) = hit(frame, seg, ev.s) else {
@@ -1008,6 +1009,11 @@ fn degenerate(c: &fatray::Cast, natives: &[Element], faces: &SceneFaces) -> bool
 }
 
 impl PlaneSegment {
+    /// Whether the face stops the lines that meet it (an occluder not grazing the plane).
+    fn occludes(&self, faces: &SceneFaces) -> bool {
+        !self.grazing && faces.is_occluder[self.face as usize]
+    }
+
     fn s_of_end(&self, e: usize, frame: &SwathFrame) -> f64 {
         frame.s_of(self.q[e]).unwrap_or(f64::NAN)
     }
@@ -1047,7 +1053,13 @@ fn proper_crossing(a: &PlaneSegment, b: &PlaneSegment, eps: f64) -> Option<DVec2
 
 /// The segment face `f` leaves in the swath plane. Vertices within `eps` of the plane are
 /// on it (so neighbouring faces decide alike); a face entirely within ε of the plane is
-/// edge-on to the light and blocks nothing.
+/// edge-on to the light and blocks nothing, and one touching it along an edge or at a vertex
+/// grazes the lines there. But the snap moves where the plane crosses a face by up to
+/// ε / sin θ on the face (θ the angle between them): a face nearly parallel to the plane (a
+/// sliver near edge-on to the light, [`GRAZING_SIN`]) that the plane crosses exactly (its
+/// corners on the plane only to rounding) keeps that exact segment, grazing: the lines land
+/// there and it stops none (the spider soup's faces 176 and 277, each in the shadow of its
+/// neighbour folded over it, lost that boundary so and took one value).
 fn plane_segment(
     frame: &SwathFrame,
     faces: &SceneFaces,
@@ -1057,21 +1069,87 @@ fn plane_segment(
 ) -> Option<PlaneSegment> {
     let tri = &faces.tris[f as usize];
     let d = tri.map(|p| frame.dist(p));
-    let on = d.map(|x| x.abs() <= eps);
+    let (ends, grazing) = match segment_ends(faces, f, &d, eps) {
+        Crossing::Apart => return None,
+        Crossing::Crosses(ends) => (ends, false),
+        snapped => {
+            if matches!(snapped, Crossing::Coplanar) {
+                stats.coplanar_faces += 1;
+            } else {
+                stats.touching_faces += 1;
+            }
+            let normal = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero();
+            if normal.cross(frame.normal).length() >= GRAZING_SIN {
+                return None;
+            }
+            let slack = 1e-9
+                * tri
+                    .iter()
+                    .map(|p| (*p - frame.origin).length())
+                    .fold(0.0, f64::max);
+            let Crossing::Crosses(ends) = segment_ends(faces, f, &d, slack) else {
+                return None;
+            };
+            // Shorter than ε, it is within ε of the snap's contact anyway.
+            if (ends[1].position() - ends[0].position()).length() <= eps {
+                return None;
+            }
+            (ends, true)
+        }
+    };
+    let q = [
+        frame.to_2d(ends[0].position()),
+        frame.to_2d(ends[1].position()),
+    ];
+    if q[0] == q[1] {
+        return None;
+    }
+    let [e0, e1] = ends;
+    Some(PlaneSegment {
+        face: f,
+        q,
+        end: [e0, e1],
+        s_range: [f64::NAN; 2],
+        grazing,
+    })
+}
+
+/// Below this sine of its angle to the swath plane a face the ε-snap leaves touching or
+/// coplanar keeps its exact segment ([`plane_segment`]): the snap would move the boundary on
+/// it by more than 4ε. Steeper faces keep the snap: every such face kept made the
+/// dandelion's output 2.8× (71,273 → 202,438 triangles at ε_rel 1e-4), and 0.5 made the
+/// bunny's grow with ε (82,074 → 84,677 from 1e-4 to 1e-3); 0.25 costs 2–6% more triangles.
+const GRAZING_SIN: f64 = 0.25;
+
+/// How a face with corner distances `d` meets a plane, corners within `tol` on it.
+enum Crossing {
+    /// Every corner on the plane.
+    Coplanar,
+    /// Corners on the plane, the others on one side: the face touches it along an edge or
+    /// at a vertex.
+    Touching,
+    /// No corner on the plane, all on one side.
+    Apart,
+    /// The plane crosses the face between these points.
+    Crosses([TracePoint; 2]),
+}
+
+fn segment_ends(faces: &SceneFaces, f: u32, d: &[f64; 3], tol: f64) -> Crossing {
+    let on = d.map(|x| x.abs() <= tol);
     let n_on = on.iter().filter(|o| **o).count();
     if n_on == 3 {
-        stats.coplanar_faces += 1;
-        return None;
+        return Crossing::Coplanar;
     }
     // A face touching the plane along an edge (third vertex off it) or at one vertex only
     // grazes the lines there: neither a blocker nor a place they land.
     let above = d.iter().zip(&on).any(|(x, o)| !o && *x > 0.0);
     let below = d.iter().zip(&on).any(|(x, o)| !o && *x < 0.0);
     if !(above && below) {
-        if n_on > 0 {
-            stats.touching_faces += 1;
-        }
-        return None;
+        return if n_on > 0 {
+            Crossing::Touching
+        } else {
+            Crossing::Apart
+        };
     }
     let mut ends: Vec<TracePoint> = Vec::with_capacity(2);
     for (k, _) in on.iter().enumerate().filter(|(_, o)| **o) {
@@ -1083,32 +1161,12 @@ fn plane_segment(
             ends.push(faces.edge_point(f, k, d[k], d[j]));
         }
     }
-    if ends.len() != 2 {
-        return None;
+    match <[TracePoint; 2]>::try_from(ends) {
+        Ok(ends) => Crossing::Crosses(ends),
+        Err(_) => Crossing::Apart,
     }
-    let q = [
-        frame.to_2d(ends[0].position()),
-        frame.to_2d(ends[1].position()),
-    ];
-    if q[0] == q[1] {
-        return None;
-    }
-    let [e0, e1]: [TracePoint; 2] = ends.try_into().ok()?;
-    Some(PlaneSegment {
-        face: f,
-        q,
-        end: [e0, e1],
-        s_range: [f64::NAN; 2],
-    })
 }
 
-/// The segments face `f` leaves in the swath plane where the swath's lines run (see
-/// [`plane_segment`]), with their ranges of s, appended to `out`. Lines through a point
-/// (the light, or a wedge's vertex) have a parameter s that jumps through infinity across
-/// the line through that point parallel to the edge: a point light's lines lie beyond it
-/// (the part behind is dropped), a wedge's lines on both sides (the part between the
-/// emitter edge and the vertex, which may block, and the part beyond the vertex, where they
-/// land), so a face crossing it leaves one segment on each side.
 fn plane_segments(
     frame: &SwathFrame,
     faces: &SceneFaces,
@@ -1155,6 +1213,7 @@ fn plane_segments(
                 q,
                 end: ends,
                 s_range: [f64::NAN; 2],
+                grazing: seg.grazing,
             },
             out,
         );
@@ -1286,6 +1345,7 @@ mod tests {
                 TracePoint::Interior(q.extend(0.0)),
             ],
             s_range: [p.x.min(q.x), p.x.max(q.x)],
+            grazing: false,
         }
     }
 
@@ -1429,6 +1489,51 @@ mod tests {
             (covered - width * strips as f64).abs() < 1e-12,
             "covered {covered}"
         );
+    }
+
+    /// A unit quad at y = 1 under a sun straight down, over a sliver near edge-on to the
+    /// light, nearly parallel to the swath plane x = 1 of the quad's edge x = 1 (at sin θ =
+    /// 0.008) and crossing it exactly along a diagonal line L, with its corners 0.4ε off the
+    /// plane on one side and 0.4kε on the other: every corner is within ε of the plane (k =
+    /// 2) or two are (k = 4), so the ε-snap makes the face coplanar with the plane or touch
+    /// it along an edge, though on the face the shadow line runs from one end to the other,
+    /// many ε from that edge (the spider soup's faces 176 and 277, in the shadow of their
+    /// folded neighbours). The swath must land on it, along L.
+    #[test]
+    fn a_swath_lands_on_a_sliver_nearly_parallel_to_its_plane() {
+        let v = DVec3::new;
+        // L(t) = (1, −t, 0.2 + 0.6t); m: the face's direction across L, tilted off x = 1.
+        let along = |t: f64| v(1., -t, 0.2 + 0.6 * t);
+        let (h, sin) = (0.5, 0.8 * EPS);
+        let across = v(0., 0.6, 1.).normalize() * (1.0 - sin * sin).sqrt();
+        let m = v(sin, across.y, across.z);
+        for k in [2.0, 4.0] {
+            let sliver = vec![
+                along(-0.5) + m * h,
+                along(1.5) + m * h,
+                along(0.5) - m * (k * h),
+            ];
+            let (pieces, stats) = quad_edge_swath(&[(sliver, vec![[0, 1, 2]])], &[1], &[0, 1]);
+            let on_sliver: Vec<&SwathPiece> =
+                pieces.iter().filter(|p| p.receiver.instance == 1).collect();
+            assert!(!on_sliver.is_empty(), "k {k}: {stats:?}");
+            let mut z = Vec::new();
+            for piece in on_sliver {
+                for end in [piece.a.position(), piece.b.position()] {
+                    // On L: in the plane x = 1, and y = −(z − 0.2) / 0.6.
+                    assert!((end.x - 1.0).abs() < 1e-12, "k {k}: {end}");
+                    assert!((end.y + (end.z - 0.2) / 0.6).abs() < 1e-9, "k {k}: {end}");
+                    z.push(end.z);
+                }
+            }
+            let (lo, hi) = z
+                .iter()
+                .fold((1.0f64, 0.0f64), |(l, h), x| (l.min(*x), h.max(*x)));
+            assert!(
+                lo < 0.15 && hi > 0.85,
+                "k {k}: the pieces cover z {lo}..{hi}"
+            );
+        }
     }
 
     /// An open triangle at y = 1 over one ground triangle, sun straight down; one ground
