@@ -406,6 +406,74 @@ pub fn fan_face(corners: [DVec2; 3], edge_splits: &[Vec<f64>; 3]) -> FaceOutput 
     }
 }
 
+/// A face whose corners `k` and `k + 1` were welded together (`collapsed` = k) but whose
+/// own corners are apart: a facet narrower than ε (a thin pipe's), which the bake still
+/// shades over its whole length. Both of its long edges are the one welded edge, so they
+/// carry the same splits (in opposite directions); the face is cut into bands between
+/// matching splits (rungs across the face, one per split), each band two triangles, so
+/// each band's value is decided inside it. A fan from the centroid ([`fan_face`]) joined
+/// every split to the middle of the face instead, and a shadow crossing the face far from
+/// the middle took the value of the triangle's centroid, a third of the way to it.
+/// Falls back to [`fan_face`] when the long edges' splits do not pair up (or the collapsed
+/// edge has splits). Points as [`fan_face`]'s, without the centroid.
+pub fn ladder_face(
+    corners: [DVec2; 3],
+    edge_splits: &[Vec<f64>; 3],
+    collapsed: usize,
+) -> FaceOutput {
+    let (base_in, apex, base_out) = ((collapsed + 1) % 3, (collapsed + 2) % 3, collapsed);
+    // Edge `base_in` runs from corner base_in to the apex, edge `apex` from the apex to
+    // corner base_out.
+    let (up, down) = (&edge_splits[base_in], &edge_splits[apex]);
+    if !edge_splits[collapsed].is_empty() || up.len() != down.len() {
+        return fan_face(corners, edge_splits);
+    }
+    let mut points: Vec<FacePoint> = (0..3).map(|k| corner_point(corners, k)).collect();
+    let mut first = [0u32; 3];
+    for (k, splits) in edge_splits.iter().enumerate() {
+        first[k] = points.len() as u32;
+        let k1 = (k + 1) % 3;
+        for &t in splits {
+            let mut bary = [0.0; 3];
+            bary[k] = 1.0 - t;
+            bary[k1] = t;
+            points.push(FacePoint {
+                bary,
+                on_edge: Some((k as u8, t)),
+                pos: corners[k] * (1.0 - t) + corners[k1] * t,
+            });
+        }
+    }
+    let m = up.len() as u32;
+    // Rung i (0 = the welded base, m + 1 = the apex): its point on edge `base_in` and on
+    // edge `apex`; split j from the base on the first is split m − 1 − j on the second.
+    let rung = |i: u32| -> [u32; 2] {
+        if i == 0 {
+            [base_in as u32, base_out as u32]
+        } else {
+            [first[base_in] + i - 1, first[apex] + m - i]
+        }
+    };
+    let mut triangles = Vec::with_capacity(2 * m as usize + 1);
+    for i in 0..m {
+        let ([a, b], [c, d]) = (rung(i), rung(i + 1));
+        triangles.push([a, c, d]);
+        triangles.push([a, d, b]);
+    }
+    let [a, b] = rung(m);
+    triangles.push([a, apex as u32, b]);
+    for t in &mut triangles {
+        let k = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        *t = [t[k], t[(k + 1) % 3], t[(k + 2) % 3]];
+    }
+    triangles.sort_unstable();
+    FaceOutput {
+        points,
+        triangles,
+        constrained: Vec::new(),
+    }
+}
+
 fn corner_point(c: [DVec2; 3], k: usize) -> FacePoint {
     let mut bary = [0.0; 3];
     bary[k] = 1.0;

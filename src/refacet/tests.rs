@@ -893,3 +893,42 @@ fn fan_face_keeps_every_split_on_the_boundary() {
     }
     assert!(out.triangles.iter().all(|t| t.contains(&6)));
 }
+
+#[test]
+fn ladder_face_cuts_a_collapsed_face_into_bands_between_matching_splits() {
+    // Corners 2 and 0 welded (edge 2 collapsed), apex 1: edge 0 runs up from the base to the
+    // apex, edge 1 back down; the welded edge's splits at 0.3 and 0.6 from the base are
+    // 0.4 and 0.7 along edge 1.
+    let corners = [
+        DVec2::new(0.0, 0.0),
+        DVec2::new(10.0, 0.0),
+        DVec2::new(0.0, 1.0),
+    ];
+    let splits = [vec![0.3, 0.6], vec![0.4, 0.7], vec![]];
+    let out = ladder_face(corners, &splits, 2);
+    assert_eq!(out.points.len(), 3 + 4, "no centroid");
+    assert_eq!(out.triangles.len(), 5);
+    let pos = |p: u32| out.points[p as usize].pos;
+    let mut area = 0.0;
+    for t in &out.triangles {
+        let a = orient2d(pos(t[0]), pos(t[1]), pos(t[2]));
+        assert!(a > 0.0, "{t:?} counter-clockwise");
+        area += 0.5 * a;
+        // Every triangle lies in one band: between x = 0, 3, 6, 10 (the rungs).
+        let xs = t.map(|p| pos(p).x);
+        let (lo, hi) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        assert!(
+            [(0.0, 3.0), (3.0, 6.0), (6.0, 10.0)]
+                .iter()
+                .any(|(a, b)| lo >= a - 1e-12 && hi <= b + 1e-12),
+            "{t:?} spans x {lo}..{hi}"
+        );
+    }
+    assert!((area - 5.0).abs() < 1e-12, "covers the face: {area}");
+    // Splits that do not pair up: the centroid fan.
+    let odd = [vec![0.3], vec![0.4, 0.7], vec![]];
+    assert_eq!(ladder_face(corners, &odd, 2), fan_face(corners, &odd));
+}

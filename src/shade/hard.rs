@@ -584,7 +584,14 @@ fn face_pieces(
         // No area to split (or a failed split), but its neighbours split its edges: fan the
         // polygon of corners and splits, so they are matched (no T-junction).
         let corners = frame.map_or([glam::DVec2::ZERO; 3], |fr| fr.corners_2d(tri));
-        pieces = Some(refacet::fan_face(corners, &edge_splits));
+        // Two corners welded together (a facet narrower than ε): bands between its long
+        // edges' matching splits, so that each is shaded on its own.
+        let collapsed =
+            (0..3).find(|&k| welded[k] == welded[(k + 1) % 3] && welded[k] != welded[(k + 2) % 3]);
+        pieces = Some(match collapsed {
+            Some(k) => refacet::ladder_face(corners, &edge_splits, k),
+            None => refacet::fan_face(corners, &edge_splits),
+        });
     }
 
     // Each output triangle: (recipes and keys of its corners).
@@ -681,6 +688,96 @@ mod tests {
             double_sided: false,
             skinned: false,
             morphed: false,
+        }
+    }
+
+    /// Three strips 10 long side by side on y = 0 (1, 0.1 and 1 wide; a weld at ε = 0.2
+    /// collapses the middle one, as 2CylinderEngine's pipe facets at ε_rel 1e-3), under a
+    /// plate at y = 1 over x ∈ [1, 2] and a sun straight down. The collapsed strip takes its
+    /// neighbours' splits at x = 1 and 2; fanned from its centroid (x = 5) its triangle over
+    /// the shadow had its centroid at x ≈ 2.7, lit, and baked the shadow lit.
+    #[test]
+    fn a_face_collapsed_by_the_weld_is_shaded_band_by_band() {
+        use crate::scene::testutil::{load_json, Bin};
+        let mut bin = Bin::default();
+        let mut strip: Vec<f32> = Vec::new();
+        for z in [0.0, 1.0, 1.1, 2.1f32] {
+            strip.extend([0.0, 0.0, z, 10.0, 0.0, z]);
+        }
+        // Rows of two vertices (x = 0, 10) at each z; quads between consecutive rows.
+        let mut strip_idx: Vec<u16> = Vec::new();
+        for r in 0..3u16 {
+            let (a, b, c, d) = (2 * r, 2 * r + 1, 2 * r + 3, 2 * r + 2);
+            strip_idx.extend([a, c, b, a, d, c]);
+        }
+        let plate: Vec<f32> = vec![1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 3.0, 1.0, 1.0, 3.0];
+        let plate_idx: Vec<u16> = vec![0, 2, 1, 0, 3, 2];
+        let mut prims = Vec::new();
+        for (pos, idx) in [(&strip, &strip_idx), (&plate, &plate_idx)] {
+            let p = bin.f32s(pos, "VEC3");
+            let i = bin.u16s(idx);
+            prims.push(
+                serde_json::json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}),
+            );
+        }
+        let scene = load_json(&bin.gltf(serde_json::json!({
+            "scene": 0, "scenes": [{"nodes": [0, 1]}],
+            "nodes": [{"mesh": 0, "name": "Strip"}, {"mesh": 1, "name": "Plate"}],
+            "meshes": prims,
+        })))
+        .expect("scene");
+        let opts = crate::BakeOptions {
+            method: crate::Method::Analytic,
+            epsilon: crate::geom::EpsilonSpec::Absolute(0.2),
+            suns: vec![DVec3::new(0.0, -1.0, 0.0)],
+            scene_lights: false,
+            ..Default::default()
+        };
+        let bake = crate::bake(&scene, &opts, &crate::NoProgress).expect("bake");
+        let strip_instance = scene
+            .instances
+            .iter()
+            .position(|i| i.node_name == "Strip")
+            .expect("strip");
+        let value_at = |p: DVec3| -> f64 {
+            let b = bake
+                .primitives
+                .iter()
+                .find(|b| b.instance == strip_instance)
+                .expect("the strip is baked");
+            let inst = &scene.instances[strip_instance];
+            let (verts, tris) = b.geometry.mesh(&inst.triangles);
+            let p = p - scene.origin;
+            for t in tris {
+                let c = t.map(|v| {
+                    crate::reference::subdivide::eval(&inst.positions, &verts[v as usize])
+                });
+                let n = (c[1] - c[0]).cross(c[2] - c[0]);
+                let area2 = n.length_squared();
+                if area2 <= 0.0 {
+                    continue;
+                }
+                let w0 = (c[2] - c[1]).cross(p - c[1]).dot(n) / area2;
+                let w1 = (c[0] - c[2]).cross(p - c[2]).dot(n) / area2;
+                let w = [w0, w1, 1.0 - w0 - w1];
+                if w.iter().all(|x| *x >= -1e-9) {
+                    let v = t.map(|v| b.visibility[v as usize * b.light_count] as f64);
+                    return w[0] * v[0] + w[1] * v[1] + w[2] * v[2];
+                }
+            }
+            panic!("{p} is on no triangle of the strip");
+        };
+        for x in [1.2, 1.5, 1.8] {
+            let (sliver, wide) = (
+                value_at(DVec3::new(x, 0.0, 1.05)),
+                value_at(DVec3::new(x, 0.0, 0.5)),
+            );
+            assert!(sliver < 1e-6, "shadowed at x = {x}: {sliver}");
+            assert!(wide < 1e-6, "the wide strip at x = {x}: {wide}");
+        }
+        for x in [0.5, 2.5, 5.0, 9.0] {
+            let v = value_at(DVec3::new(x, 0.0, 1.05));
+            assert!(v > 1.0 - 1e-6, "lit at x = {x}: {v}");
         }
     }
 
