@@ -559,7 +559,7 @@ fn bunny_is_exact_away_from_boundaries() {
 }
 
 #[test]
-#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,299 far points (a gap of ε/6 between two boundary ends on a sliver about ε wide; see ROBUSTNESS.md)"]
+#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,299 \"far\" points, on a sliver 1–2ε wide inside a shadow band under ε/2 wide that ε-merging removes (0.06–0.34ε from the true boundary; the guard ring steps off the sliver); see ROBUSTNESS.md"]
 fn real_scenes_are_exact_away_from_boundaries_at_eps_1e_3() {
     real_scene_at("kenney-nature/cactus_short.glb", &[1e-3]);
 }
