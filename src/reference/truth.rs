@@ -50,7 +50,8 @@ pub fn truth_irradiance(
 
 /// Compares `baked` with the truth at `n` points drawn by area over the baked triangles
 /// (seed fixed), for light `light` (index into `lights`). `guard` is the distance within
-/// which a point is "near a boundary" (probed on a circle in the triangle's plane).
+/// which a point is "near a boundary" (probed on three circles, of radius `guard` and 1/2
+/// and 1/4 of it, in the triangle's plane).
 #[allow(clippy::too_many_arguments)]
 pub fn compare(
     scene: &Scene,
@@ -141,11 +142,17 @@ pub fn compare(
             let grazing = normal.dot(toward).abs()
                 * (p[1] - p[0]).length().max((p[2] - p[0]).length())
                 <= guard;
+            // Probed on three rings (guard / 4, / 2, 1), 8 points each: on a sliver narrower
+            // than the guard the outer ring leaves the surface (inside a closed mesh: all
+            // shadow) and alone misses a boundary crossing the sliver beside the point
+            // (cactus_short at ε_rel 1e-3: 3 points 0.06–0.34ε from one counted far).
             let near = grazing
-                || (0..8).any(|j| {
-                    let phi = j as f64 * std::f64::consts::FRAC_PI_4;
-                    let q = pos + (t1 * phi.cos() + t2 * phi.sin()) * guard;
-                    (at(q) >= 0.5) != (truth >= 0.5)
+                || [0.25, 0.5, 1.0].iter().any(|&r| {
+                    (0..8).any(|j| {
+                        let phi = j as f64 * std::f64::consts::FRAC_PI_4;
+                        let q = pos + (t1 * phi.cos() + t2 * phi.sin()) * (r * guard);
+                        (at(q) >= 0.5) != (truth >= 0.5)
+                    })
                 });
             if !near && misclassified && std::env::var_os("EPSBAKE_DEBUG_TRUTH").is_some() {
                 eprintln!("misclassified at {pos} (+origin {}): baked {baked_value} truth {truth} normal {normal}", scene.origin);

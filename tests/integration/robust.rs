@@ -545,8 +545,11 @@ fn bunny_is_exact_away_from_boundaries() {
     real_scene_at("stanford-bunny/bun_zipper.glb", &[1e-4, 1e-3, 1e-2]);
 }
 
+/// cactus_short at ε_rel 1e-3: its 1 "far" point wrong of 19,299 (3 of 96,545 at 100,000)
+/// lay 0.06–0.34ε from a true boundary on a sliver 1–2ε wide; the truth's one guard ring
+/// stepped off the sliver (inside the cactus, all shadow) and missed it. The guard now
+/// probes three rings (`reference::truth::compare`).
 #[test]
-#[ignore = "issue 3: at ε_rel 1e-3, cactus_short + ground misclassifies 1 of 19,299 \"far\" points, on a sliver 1–2ε wide inside a shadow band under ε/2 wide that ε-merging removes (0.06–0.34ε from the true boundary; the guard ring steps off the sliver); see ROBUSTNESS.md"]
 fn real_scenes_are_exact_away_from_boundaries_at_eps_1e_3() {
     real_scene_at("kenney-nature/cactus_short.glb", &[1e-3]);
 }
