@@ -306,11 +306,23 @@ fn bake_instance(
     // at the vertex (in parallel; seeded by vertex id, so independent of the thread count).
     let n = recipes.len();
     let vertex_shade = |v: usize, vals: &mut [f32], mut irrs: Option<&mut [(f64, f64)]>| -> f32 {
-        let (normal, oriented) = receiving_side(instance, mesh, vertex_face[v] as usize);
+        let f = vertex_face[v] as usize;
+        let (normal, oriented) = receiving_side(instance, mesh, f);
         let p = ReceiverPoint {
             position: crate::reference::subdivide::eval(&instance.positions, &recipes[v]),
             normal,
             oriented,
+        };
+        // Soft lights: the value of the face's interior next to the vertex (see
+        // `refine::inset`), not of the point on its edge.
+        let centroid = instance.triangles[f]
+            .iter()
+            .map(|&c| instance.positions[c as usize])
+            .sum::<DVec3>()
+            / 3.0;
+        let inner = ReceiverPoint {
+            position: refine::inset(p.position, centroid, shaders.refine.inset),
+            ..p
         };
         let set = vertex_values[v] as usize;
         let tri_values = &value_sets[set * n_lights..(set + 1) * n_lights];
@@ -318,7 +330,7 @@ fn bake_instance(
         for (l, light) in lights.iter().enumerate() {
             let seed = SplitMix64::seed_from(&[index as u64, v as u64, l as u64]);
             let (irr, away) = if shaders.soft.is_soft(l) {
-                shaders.soft.irradiance(&p, l)
+                shaders.soft.irradiance(&inner, l)
             } else {
                 sampler.irradiance(&p, light, seed)
             };

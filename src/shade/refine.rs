@@ -37,6 +37,9 @@ pub struct RefineOptions {
     /// split while a shorter occluder is in their shaft (scene units).
     pub probe_size: f64,
     pub max_depth: u32,
+    /// Points on a triangle's boundary (its corners, its edges' midpoints) are evaluated
+    /// this far inside it (scene units; see [`inset`]).
+    pub inset: f64,
     /// Stop refining an instance once it has this many triangles.
     pub max_triangles: usize,
 }
@@ -54,6 +57,9 @@ impl RefineOptions {
     pub const MIN_EDGE_REL: f64 = 1e-3;
     /// `probe_size` as a fraction of the scene diagonal.
     pub const PROBE_REL: f64 = 0.01;
+    /// `inset` as a fraction of ε: far below any feature the bake resolves, far above the
+    /// shadow-ray offset.
+    pub const INSET_EPS: f64 = 0.01;
 
     pub fn new(tolerance: f64, eps: f64, scene_diagonal: f64) -> RefineOptions {
         RefineOptions {
@@ -61,6 +67,7 @@ impl RefineOptions {
             min_edge: (2.0 * eps)
                 .max(Self::MIN_EDGE_REL * (tolerance / Self::DEFAULT_TOLERANCE) * scene_diagonal),
             probe_size: Self::PROBE_REL * scene_diagonal,
+            inset: Self::INSET_EPS * eps,
             max_depth: Self::MAX_DEPTH,
             max_triangles: 4_000_000,
         }
@@ -100,6 +107,22 @@ pub struct RefineMesh<'a> {
     pub irradiance: &'a mut Vec<Vec<(f64, f64)>>,
 }
 
+/// `p`, a point on the boundary of a triangle, moved `step` toward `inner` (a point inside
+/// it: its centroid), at most halfway. The value interpolated across a triangle must be the
+/// limit of its interior's, and exactly on an edge it need not be: a point on a crease sees
+/// past the neighbour face lying in its plane (that face is at depth 0 from it and hides
+/// nothing), so the top edge of a box's side, seen from inside (a two-sided face picks the
+/// side that sees more), is fully lit while the whole face below it is dark; that jump of
+/// no width was chased down to the shortest edges all along the crease.
+pub fn inset(p: DVec3, inner: DVec3, step: f64) -> DVec3 {
+    let d = inner - p;
+    let len = d.length();
+    if !(len > 0.0) {
+        return p;
+    }
+    p + d * (step / len).min(0.5)
+}
+
 type PosKey = [u64; 3];
 type EdgeKey = (PosKey, PosKey);
 
@@ -110,9 +133,19 @@ fn pos_key(p: DVec3) -> PosKey {
 /// Per soft light: (value, unoccluded irradiance).
 type SoftValues = Vec<(f32, f64)>;
 
-struct EdgeState {
-    split: bool,
-    values: SoftValues,
+/// A receiving side (normal bits, oriented): the exact value at a point depends on it.
+type SideKey = ([u64; 3], bool);
+
+fn side_key((normal, oriented): (DVec3, bool)) -> SideKey {
+    (pos_key(normal), oriented)
+}
+
+/// An edge by its two vertex ids (low, high): the triangles holding these same vertices
+/// interpolate the same values along it.
+type IdEdge = (u32, u32);
+
+fn id_edge(a: u32, b: u32) -> IdEdge {
+    (a.min(b), a.max(b))
 }
 
 /// The midpoint of two recipes of the same original triangle, sources in order of first
@@ -181,7 +214,17 @@ pub fn refine(
             .collect()
     };
     let tol = opts.tolerance as f32;
-    let mut edges: HashMap<EdgeKey, EdgeState> = HashMap::new();
+    // Whether an edge splits, by its ends' positions: the triangles on both sides split it
+    // at the same point (crack-free) even where they hold their own copies of its vertices.
+    let mut edges: HashMap<EdgeKey, bool> = HashMap::new();
+    // The exact values at an edge's midpoint, per pair of vertex ids: triangles that hold
+    // their own copies of the ends (duplicated at a crease, or where a hard shadow jumps)
+    // interpolate their own values, so each gets the midpoint's value on its own receiving
+    // side (a crease's two faces see the light differently; the value of the first would
+    // be off for the second all along the crease, which was then split down to its
+    // shortest edges). Evaluations are shared by position and side.
+    let mut id_values: HashMap<IdEdge, SoftValues> = HashMap::new();
+    let mut by_side: HashMap<(EdgeKey, SideKey), SoftValues> = HashMap::new();
     let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
     let mut active: Vec<usize> = (0..mesh.triangles.len()).collect();
     // Centroid values carried to the middle triangle of a four-way split, whose centroid is
@@ -194,13 +237,16 @@ pub fn refine(
         }
         // 1. Probe points of the active triangles that may vary.
         enum Probe {
-            Edge { key: EdgeKey, a: u32, b: u32 },
+            Edge { key: EdgeKey, side: SideKey },
             Centroid { t: usize },
         }
         let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
         let mut forced: Vec<usize> = Vec::new();
         let mut known: Vec<(usize, SoftValues)> = Vec::new();
-        let mut pending: std::collections::HashSet<EdgeKey> = Default::default();
+        // The edges (by vertex ids) probed at this level: their ends, position key and side.
+        let mut id_probes: Vec<(IdEdge, u32, u32, EdgeKey, SideKey)> = Vec::new();
+        let mut pending: std::collections::HashSet<IdEdge> = Default::default();
+        let mut pending_side: std::collections::HashSet<(EdgeKey, SideKey)> = Default::default();
         for &t in &active {
             let tri = mesh.triangles[t];
             let p = tri.map(|v| pos[v as usize]);
@@ -211,6 +257,8 @@ pub fn refine(
                 continue;
             }
             let face = mesh.faces[t];
+            let side = side_key(face);
+            let centroid = (p[0] + p[1] + p[2]) / 3.0;
             // Large: probes could miss a whole shadow inside it, cast by something smaller
             // than it between it and an emitter: split while there is one; leave it when
             // nothing can come between. (The shadow of a larger caster reaches past its
@@ -246,22 +294,28 @@ pub fn refine(
                 if (p[(k + 1) % 3] - p[k]).length() < opts.min_edge {
                     continue;
                 }
+                let ids = id_edge(a, b);
+                if id_values.contains_key(&ids) || !pending.insert(ids) {
+                    continue;
+                }
                 let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                 let key = if ka <= kb { (ka, kb) } else { (kb, ka) };
-                if edges.contains_key(&key) || !pending.insert(key) {
+                id_probes.push((ids, a, b, key, side));
+                if by_side.contains_key(&(key, side)) || !pending_side.insert((key, side)) {
                     continue;
                 }
                 let (lo, hi) = if ka <= kb { (a, b) } else { (b, a) };
                 let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
-                probes.push((Probe::Edge { key, a, b }, eval(positions, &r), face));
+                let at = inset(eval(positions, &r), centroid, opts.inset);
+                probes.push((Probe::Edge { key, side }, at, face));
             }
             match carried.remove(&t) {
                 Some(vals) => known.push((t, vals)),
-                None => probes.push((Probe::Centroid { t }, (p[0] + p[1] + p[2]) / 3.0, face)),
+                None => probes.push((Probe::Centroid { t }, centroid, face)),
             }
         }
         carried.clear();
-        if probes.is_empty() && known.is_empty() {
+        if probes.is_empty() && known.is_empty() && id_probes.is_empty() {
             break;
         }
         // 2. Exact values there, in parallel, in a fixed order.
@@ -289,20 +343,8 @@ pub fn refine(
         }
         for ((probe, _, _), vals) in probes.into_iter().zip(results) {
             match probe {
-                Probe::Edge { key, a, b } => {
-                    let off = (0..soft_lights.len()).any(|s| {
-                        let l = soft_lights[s];
-                        let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
-                        (vals[s].0 - lerp).abs() > tol
-                    });
-                    let split = off && len_ok(a, b);
-                    edges.insert(
-                        key,
-                        EdgeState {
-                            split,
-                            values: vals,
-                        },
-                    );
+                Probe::Edge { key, side } => {
+                    by_side.insert((key, side), vals);
                 }
                 Probe::Centroid { t } => {
                     if centroid_off(t, &vals) {
@@ -311,6 +353,16 @@ pub fn refine(
                     centroids.insert(t, vals);
                 }
             }
+        }
+        for (ids, a, b, key, side) in id_probes {
+            let vals = &by_side[&(key, side)];
+            let off = (0..soft_lights.len()).any(|s| {
+                let l = soft_lights[s];
+                let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
+                (vals[s].0 - lerp).abs() > tol
+            });
+            *edges.entry(key).or_insert(false) |= off && len_ok(a, b);
+            id_values.insert(ids, vals.clone());
         }
         let edge_key = |a: u32, b: u32, pos: &[DVec3]| {
             let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
@@ -326,7 +378,7 @@ pub fn refine(
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 if len_ok(a, b) {
                     if let Some(e) = edges.get_mut(&edge_key(a, b, &pos)) {
-                        e.split = true;
+                        *e = true;
                     }
                 }
             }
@@ -334,15 +386,56 @@ pub fn refine(
         // 4. Split every triangle with marked edges (not only the active ones: a neighbour
         // of a marked edge splits too).
         let n_before = mesh.triangles.len();
+        let marks: Vec<[bool; 3]> = mesh
+            .triangles
+            .iter()
+            .map(|tri| {
+                std::array::from_fn(|k| {
+                    edges
+                        .get(&edge_key(tri[k], tri[(k + 1) % 3], &pos))
+                        .is_some_and(|&e| e)
+                })
+            })
+            .collect();
+        // A triangle that never probed an edge split from the other side (it was skipped
+        // as uniform, or holds its own copies of the ends): its side's midpoint value, in
+        // parallel, in triangle order.
+        let mut missing: Vec<(IdEdge, DVec3, (DVec3, bool))> = Vec::new();
+        let mut seen: std::collections::HashSet<IdEdge> = Default::default();
+        for (t, marked) in marks.iter().enumerate() {
+            let tri = mesh.triangles[t];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let ids = id_edge(a, b);
+                if !marked[k] || id_values.contains_key(&ids) || !seen.insert(ids) {
+                    continue;
+                }
+                let key = edge_key(a, b, &pos);
+                let face = mesh.faces[t];
+                if let Some(vals) = by_side.get(&(key, side_key(face))) {
+                    id_values.insert(ids, vals.clone());
+                    continue;
+                }
+                let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
+                let (lo, hi) = if pa <= pb { (a, b) } else { (b, a) };
+                let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
+                let centroid = tri.iter().map(|&v| pos[v as usize]).sum::<DVec3>() / 3.0;
+                missing.push((ids, inset(eval(positions, &r), centroid, opts.inset), face));
+            }
+        }
+        let found: Vec<SoftValues> = missing
+            .par_iter()
+            .map(|(_, p, face)| evaluate(*p, *face))
+            .collect();
+        stats.evaluations += found.len() as u64;
+        for ((ids, _, _), vals) in missing.into_iter().zip(found) {
+            id_values.insert(ids, vals);
+        }
         let mut next_active = Vec::new();
         let mut replaced: Vec<Option<Vec<[u32; 3]>>> = vec![None; n_before];
         for (t, slot) in replaced.iter_mut().enumerate() {
             let tri = mesh.triangles[t];
-            let marked: [bool; 3] = std::array::from_fn(|k| {
-                edges
-                    .get(&edge_key(tri[k], tri[(k + 1) % 3], &pos))
-                    .is_some_and(|e| e.split)
-            });
+            let marked = marks[t];
             let count = marked.iter().filter(|&&m| m).count();
             if count == 0 {
                 continue;
@@ -358,11 +451,10 @@ pub fn refine(
                 m[k] = match mids.get(&vkey) {
                     Some(&v) => v,
                     None => {
-                        let key = edge_key(a, b, &pos);
                         let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                         let (lo, hi) = if pa <= pb { (a, b) } else { (b, a) };
                         let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
-                        let soft = &edges[&key].values;
+                        let soft = &id_values[&vkey];
                         let (ua, ub) = (a as usize, b as usize);
                         let mut vals = mesh.values[ua].clone();
                         let mut irrs: Vec<(f64, f64)> = mesh.irradiance[ua]
@@ -451,6 +543,20 @@ mod tests {
     /// Refines `receiver` (triangles, two-sided) under a 0.5 × 0.4 light just below the
     /// ceiling of [`closed_room`] holding `inside`; the triangle count after.
     fn refine_in_room(receiver: &[[DVec3; 3]], inside: &[[DVec3; 3]], tolerance: f64) -> usize {
+        let normal = |t: &[DVec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+        let sided: Vec<([DVec3; 3], (DVec3, bool))> =
+            receiver.iter().map(|t| (*t, (normal(t), false))).collect();
+        refine_sides(&sided, inside, tolerance).len()
+    }
+
+    /// [`refine_in_room`] of triangles with their receiving sides (each with its own
+    /// vertices, shaded as the bake shades them: a little inside their triangle); per output
+    /// triangle, its input triangle and its corners' values.
+    fn refine_sides(
+        receiver: &[([DVec3; 3], (DVec3, bool))],
+        inside: &[[DVec3; 3]],
+        tolerance: f64,
+    ) -> Vec<(usize, [f32; 3])> {
         use crate::geom::{EpsilonSpec, Tolerance};
         use crate::scene::testutil::closed_room;
         let occluders = closed_room(inside);
@@ -464,29 +570,30 @@ mod tests {
             DVec3::new(0.0, 1.98, 0.0),
         );
         let shader = SoftShader::new(std::slice::from_ref(&light), &occluders, &bvh, &tol);
-        let positions: Vec<DVec3> = receiver.iter().flatten().copied().collect();
+        let positions: Vec<DVec3> = receiver.iter().flat_map(|(t, _)| *t).collect();
         let mut recipes: Vec<VertexRecipe> = (0..positions.len() as u32)
             .map(VertexRecipe::original)
             .collect();
         let mut triangles: Vec<[u32; 3]> = (0..receiver.len() as u32)
             .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
             .collect();
-        let normal = |t: &[DVec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize();
-        let mut faces: Vec<(DVec3, bool)> = receiver.iter().map(|t| (normal(t), false)).collect();
+        let mut faces: Vec<(DVec3, bool)> = receiver.iter().map(|r| r.1).collect();
         let mut values: Vec<Vec<f32>> = Vec::new();
         let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
+        let opts = RefineOptions::new(tolerance, tol.eps, tol.scene_diagonal);
         for (v, &position) in positions.iter().enumerate() {
+            let (t, (normal, oriented)) = receiver[v / 3];
+            let centroid = (t[0] + t[1] + t[2]) / 3.0;
             let point = ReceiverPoint {
-                position,
-                normal: faces[v / 3].0,
-                oriented: false,
+                position: inset(position, centroid, opts.inset),
+                normal,
+                oriented,
             };
             let (irr, away) = shader.irradiance(&point, 0);
             let value = irr.visibility(away);
             values.push(vec![value as f32]);
             irradiance.push(vec![(irr.unoccluded * value, irr.unoccluded)]);
         }
-        let opts = RefineOptions::new(tolerance, tol.eps, tol.scene_diagonal);
         let mesh = RefineMesh {
             positions: &positions,
             recipes: &mut recipes,
@@ -496,7 +603,78 @@ mod tests {
             irradiance: &mut irradiance,
         };
         refine(mesh, &shader, &[0], &opts);
-        triangles.len()
+        // Every vertex made by refinement comes from the corners of one input triangle.
+        let input = |v: u32| recipes[v as usize].src[0] as usize / 3;
+        triangles
+            .iter()
+            .map(|t| (input(t[0]), t.map(|v| values[v as usize][0])))
+            .collect()
+    }
+
+    #[test]
+    fn a_crease_gives_each_face_its_own_values() {
+        // Two faces meeting at a crease along z = 0, each with its own vertices: on top
+        // (facing up) the penumbra of a shelf over x < 0 crosses the crease, so the crease
+        // is split there; the face below it faces away from the light, dark all over. Its
+        // own midpoints on the crease must be dark too (they took the top face's values,
+        // and its triangles were then split toward the crease, down to its shortest edges).
+        let c = DVec3::new;
+        let (a, b) = (c(-0.5, 0.5, 0.0), c(0.5, 0.5, 0.0));
+        let top = [a, b, c(0.0, 0.5, -0.6)];
+        let below = [a, b, c(0.0, 0.0, 0.3)];
+        let away = (below[1] - below[0]).cross(below[2] - below[0]).normalize();
+        assert!(away.y < 0.0);
+        let shelf = crate::scene::testutil::quad_of([
+            c(-1.0, 1.0, -1.0),
+            c(0.0, 1.0, -1.0),
+            c(0.0, 1.0, 1.0),
+            c(-1.0, 1.0, 1.0),
+        ]);
+        let out = refine_sides(
+            &[(top, (DVec3::Y, true)), (below, (away, true))],
+            &shelf,
+            0.02,
+        );
+        let on = |f: usize| out.iter().filter(move |t| t.0 == f);
+        assert!(on(0).count() > 8, "the top face's penumbra is refined");
+        assert!(on(0).any(|t| t.1.iter().any(|&v| v > 0.2 && v < 0.8)));
+        let below_values: Vec<[f32; 3]> = on(1).map(|t| t.1).collect();
+        assert!(below_values.len() > 1, "the crease is split on both sides");
+        let lit = below_values.iter().flatten().filter(|&&v| v != 0.0).count();
+        assert_eq!(lit, 0, "lit corners on the dark face");
+        // Linear (constant) on its own: split only where the crease is, not toward it.
+        assert!(
+            below_values.len() <= 1 + on(0).count() / 4,
+            "{}",
+            below_values.len()
+        );
+    }
+
+    #[test]
+    fn the_side_of_a_block_is_shaded_inside_its_top_edge() {
+        // The side of a 0.6 × 0.4 × 0.6 block facing away from the light (two-sided: it
+        // takes its inner side, dark under the block's top). A point exactly on its top edge
+        // is in the plane of the block's top, which then hides nothing from it: lit. The
+        // face is dark right up to that edge, so it must stay two triangles.
+        let c = DVec3::new;
+        let (x, h, z) = (0.3, 0.4, 0.3);
+        let corners = [c(-x, 0.0, -z), c(x, 0.0, -z), c(x, 0.0, z), c(-x, 0.0, z)];
+        let mut block: Vec<[DVec3; 3]> = Vec::new();
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let up = DVec3::Y * h;
+            block.extend(crate::scene::testutil::quad_of([a, b, b + up, a + up]));
+        }
+        block.extend(crate::scene::testutil::quad_of(
+            corners.map(|p| p + DVec3::Y * h),
+        ));
+        let side =
+            crate::scene::testutil::quad_of([c(-x, 0.0, z), c(x, 0.0, z), c(x, h, z), c(-x, h, z)]);
+        let sided: Vec<([DVec3; 3], (DVec3, bool))> =
+            side.iter().map(|t| (*t, (DVec3::Z, false))).collect();
+        let out = refine_sides(&sided, &block, 0.04);
+        assert_eq!(out.len(), 2, "split toward its top edge");
+        assert!(out.iter().all(|t| t.1 == [0.0; 3]), "{out:?}");
     }
 
     #[test]
