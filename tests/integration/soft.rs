@@ -87,6 +87,35 @@ fn cornell_box_emissive_ceiling_within_the_tolerance() {
 }
 
 #[test]
+fn cornell_box_blocks_are_not_refined_along_their_creases() {
+    // Each face of a block has its own vertices, and the blocks are two-sided (not
+    // consistently wound): a side turned from the light takes its inner side, dark under
+    // the block's top right up to its top edge, where a point in the top's plane would see
+    // past it. Shaded there, and with the values of the neighbour face along the crease,
+    // the blocks took 3,312 and 5,148 of the 13,112 triangles at this tolerance.
+    let path = shared_scene("CornellBox-Original/CornellBox-Original.glb");
+    let scene = epsbake::scene::load(&path).unwrap();
+    let opts = BakeOptions {
+        emissive_lights: true,
+        scene_lights: false,
+        ..analytic(0.04)
+    };
+    let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+    crate::robust::assert_crack_free(&scene, &bake, "Cornell box", true);
+    let mut blocks = 0;
+    for b in &bake.primitives {
+        let input = scene.instances[b.instance].triangles.len();
+        if input != 12 {
+            continue;
+        }
+        blocks += 1;
+        let tris = b.refaceted_triangles().unwrap_or(input);
+        assert!(tris <= 10 * input, "block {}: {tris} triangles", b.instance);
+    }
+    assert_eq!(blocks, 2);
+}
+
+#[test]
 fn soft_sun_and_cli_area_light_match_the_truth() {
     let path = fixture("box_on_plane.glb");
     let sun = BakeOptions {
