@@ -7,10 +7,12 @@
 //! and all three when the centroid is. Edges are identified by their endpoints' positions
 //! (bit patterns), so the neighbour across an edge — even one holding duplicated vertices
 //! where a hard shadow jumps — sees the same mark and splits at the bit-identical midpoint:
-//! the output stays crack-free, with no T-junctions. Each triangle is re-triangulated by its
-//! number of marked edges (1: two triangles, 2: three, 3: four). Levels repeat up to a depth,
-//! and edges shorter than 2ε or a thousandth of the scene diagonal × tolerance / 0.01 are
-//! never split. A triangle longer than 1% of the diagonal is probed whatever its corners say,
+//! the output stays crack-free, with no T-junctions; the value at that midpoint is each
+//! side's own where the sides hold their own vertices (a crease, a hard shadow's jump), and
+//! points on a triangle's boundary are evaluated just inside it ([`inset`]). Each triangle
+//! is re-triangulated by its number of marked edges (1: two triangles, 2: three, 3: four).
+//! Levels repeat up to a depth, and edges shorter than 2ε or a thousandth of the scene
+//! diagonal × tolerance / 0.01 are never split. A triangle longer than 1% of the diagonal is probed whatever its corners say,
 //! and split outright while an occluder shorter than it meets its shaft to an emitter (a
 //! shadow could hide between its probes).
 //! Evaluations of a level run in parallel; their order, and so the output, is fixed.
@@ -222,9 +224,11 @@ pub fn refine(
     // interpolate their own values, so each gets the midpoint's value on its own receiving
     // side (a crease's two faces see the light differently; the value of the first would
     // be off for the second all along the crease, which was then split down to its
-    // shortest edges). Evaluations are shared by position and side.
-    let mut id_values: HashMap<IdEdge, SoftValues> = HashMap::new();
-    let mut by_side: HashMap<(EdgeKey, SideKey), SoftValues> = HashMap::new();
+    // shortest edges). Evaluations are shared by position and side; both maps index
+    // `evaluated`.
+    let mut evaluated: Vec<SoftValues> = Vec::new();
+    let mut id_values: HashMap<IdEdge, u32> = HashMap::new();
+    let mut by_side: HashMap<(EdgeKey, SideKey), u32> = HashMap::new();
     let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
     let mut active: Vec<usize> = (0..mesh.triangles.len()).collect();
     // Centroid values carried to the middle triangle of a four-way split, whose centroid is
@@ -244,9 +248,11 @@ pub fn refine(
         let mut forced: Vec<usize> = Vec::new();
         let mut known: Vec<(usize, SoftValues)> = Vec::new();
         // The edges (by vertex ids) probed at this level: their ends, position key and side.
-        let mut id_probes: Vec<(IdEdge, u32, u32, EdgeKey, SideKey)> = Vec::new();
+        // Per edge: its ends and where its values are, in `evaluated` (Ok) or to come from a
+        // probe of this level (Err).
+        let mut id_probes: Vec<(u32, u32, Result<u32, u32>)> = Vec::new();
         let mut pending: std::collections::HashSet<IdEdge> = Default::default();
-        let mut pending_side: std::collections::HashSet<(EdgeKey, SideKey)> = Default::default();
+        let mut pending_side: HashMap<(EdgeKey, SideKey), u32> = HashMap::new();
         for &t in &active {
             let tri = mesh.triangles[t];
             let p = tri.map(|v| pos[v as usize]);
@@ -300,10 +306,16 @@ pub fn refine(
                 }
                 let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                 let key = if ka <= kb { (ka, kb) } else { (kb, ka) };
-                id_probes.push((ids, a, b, key, side));
-                if by_side.contains_key(&(key, side)) || !pending_side.insert((key, side)) {
+                if let Some(&at) = by_side.get(&(key, side)) {
+                    id_probes.push((a, b, Ok(at)));
                     continue;
                 }
+                if let Some(&i) = pending_side.get(&(key, side)) {
+                    id_probes.push((a, b, Err(i)));
+                    continue;
+                }
+                pending_side.insert((key, side), probes.len() as u32);
+                id_probes.push((a, b, Err(probes.len() as u32)));
                 let (lo, hi) = if ka <= kb { (a, b) } else { (b, a) };
                 let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
                 let at = inset(eval(positions, &r), centroid, opts.inset);
@@ -341,10 +353,14 @@ pub fn refine(
             }
             centroids.insert(t, vals);
         }
-        for ((probe, _, _), vals) in probes.into_iter().zip(results) {
+        // Per probe, where its values went in `evaluated` (edge probes).
+        let mut stored = vec![u32::MAX; probes.len()];
+        for (i, ((probe, _, _), vals)) in probes.into_iter().zip(results).enumerate() {
             match probe {
                 Probe::Edge { key, side } => {
-                    by_side.insert((key, side), vals);
+                    stored[i] = evaluated.len() as u32;
+                    by_side.insert((key, side), stored[i]);
+                    evaluated.push(vals);
                 }
                 Probe::Centroid { t } => {
                     if centroid_off(t, &vals) {
@@ -354,16 +370,6 @@ pub fn refine(
                 }
             }
         }
-        for (ids, a, b, key, side) in id_probes {
-            let vals = &by_side[&(key, side)];
-            let off = (0..soft_lights.len()).any(|s| {
-                let l = soft_lights[s];
-                let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
-                (vals[s].0 - lerp).abs() > tol
-            });
-            *edges.entry(key).or_insert(false) |= off && len_ok(a, b);
-            id_values.insert(ids, vals.clone());
-        }
         let edge_key = |a: u32, b: u32, pos: &[DVec3]| {
             let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
             if ka <= kb {
@@ -372,6 +378,17 @@ pub fn refine(
                 (kb, ka)
             }
         };
+        for (a, b, at) in id_probes {
+            let at = at.unwrap_or_else(|i| stored[i as usize]);
+            let vals = &evaluated[at as usize];
+            let off = (0..soft_lights.len()).any(|s| {
+                let l = soft_lights[s];
+                let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
+                (vals[s].0 - lerp).abs() > tol
+            });
+            *edges.entry(edge_key(a, b, &pos)).or_insert(false) |= off && len_ok(a, b);
+            id_values.insert(id_edge(a, b), at);
+        }
         for t in forced {
             let tri = mesh.triangles[t];
             for k in 0..3 {
@@ -412,8 +429,8 @@ pub fn refine(
                 }
                 let key = edge_key(a, b, &pos);
                 let face = mesh.faces[t];
-                if let Some(vals) = by_side.get(&(key, side_key(face))) {
-                    id_values.insert(ids, vals.clone());
+                if let Some(&at) = by_side.get(&(key, side_key(face))) {
+                    id_values.insert(ids, at);
                     continue;
                 }
                 let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
@@ -429,7 +446,8 @@ pub fn refine(
             .collect();
         stats.evaluations += found.len() as u64;
         for ((ids, _, _), vals) in missing.into_iter().zip(found) {
-            id_values.insert(ids, vals);
+            id_values.insert(ids, evaluated.len() as u32);
+            evaluated.push(vals);
         }
         let mut next_active = Vec::new();
         let mut replaced: Vec<Option<Vec<[u32; 3]>>> = vec![None; n_before];
@@ -454,7 +472,7 @@ pub fn refine(
                         let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                         let (lo, hi) = if pa <= pb { (a, b) } else { (b, a) };
                         let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
-                        let soft = &id_values[&vkey];
+                        let soft = &evaluated[id_values[&vkey] as usize];
                         let (ua, ub) = (a as usize, b as usize);
                         let mut vals = mesh.values[ua].clone();
                         let mut irrs: Vec<(f64, f64)> = mesh.irradiance[ua]
