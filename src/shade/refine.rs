@@ -142,6 +142,63 @@ fn side_key((normal, oriented): (DVec3, bool)) -> SideKey {
     (pos_key(normal), oriented)
 }
 
+/// Per edge (by its ends' positions): whether it splits, and where the midpoint values of
+/// each receiving side evaluated on it are in a list of values. Most edges have one side,
+/// kept inline; sides are numbered as first seen.
+#[derive(Default)]
+struct Edges {
+    state: HashMap<EdgeKey, EdgeState>,
+    more: HashMap<(EdgeKey, u32), u32>,
+    sides: HashMap<SideKey, u32>,
+}
+
+struct EdgeState {
+    split: bool,
+    side: u32,
+    at: u32,
+}
+
+impl Edges {
+    fn side(&mut self, face: (DVec3, bool)) -> u32 {
+        let next = self.sides.len() as u32;
+        *self.sides.entry(side_key(face)).or_insert(next)
+    }
+
+    fn find(&self, key: &EdgeKey, side: u32) -> Option<u32> {
+        match self.state.get(key) {
+            Some(e) if e.side == side => Some(e.at),
+            Some(_) => self.more.get(&(*key, side)).copied(),
+            None => None,
+        }
+    }
+
+    fn store(&mut self, key: EdgeKey, side: u32, at: u32) {
+        match self.state.entry(key) {
+            std::collections::hash_map::Entry::Vacant(v) => {
+                v.insert(EdgeState {
+                    split: false,
+                    side,
+                    at,
+                });
+            }
+            std::collections::hash_map::Entry::Occupied(_) => {
+                self.more.insert((key, side), at);
+            }
+        }
+    }
+
+    /// Marks an edge that has values to split.
+    fn mark(&mut self, key: &EdgeKey) {
+        if let Some(e) = self.state.get_mut(key) {
+            e.split = true;
+        }
+    }
+
+    fn splits(&self, key: &EdgeKey) -> bool {
+        self.state.get(key).is_some_and(|e| e.split)
+    }
+}
+
 /// An edge by its two vertex ids (low, high): the triangles holding these same vertices
 /// interpolate the same values along it.
 type IdEdge = (u32, u32);
@@ -218,17 +275,17 @@ pub fn refine(
     let tol = opts.tolerance as f32;
     // Whether an edge splits, by its ends' positions: the triangles on both sides split it
     // at the same point (crack-free) even where they hold their own copies of its vertices.
-    let mut edges: HashMap<EdgeKey, bool> = HashMap::new();
+    let mut edges = Edges::default();
     // The exact values at an edge's midpoint, per pair of vertex ids: triangles that hold
     // their own copies of the ends (duplicated at a crease, or where a hard shadow jumps)
     // interpolate their own values, so each gets the midpoint's value on its own receiving
     // side (a crease's two faces see the light differently; the value of the first would
     // be off for the second all along the crease, which was then split down to its
-    // shortest edges). Evaluations are shared by position and side; both maps index
-    // `evaluated`.
-    let mut evaluated: Vec<SoftValues> = Vec::new();
+    // shortest edges). Evaluations are shared by position and side; `id_values` and
+    // `edges` index `evaluated` (one value per soft light, flat).
+    let ns = soft_lights.len();
+    let mut evaluated: Vec<(f32, f64)> = Vec::new();
     let mut id_values: HashMap<IdEdge, u32> = HashMap::new();
-    let mut by_side: HashMap<(EdgeKey, SideKey), u32> = HashMap::new();
     let mut mids: HashMap<(u32, u32), u32> = HashMap::new();
     let mut active: Vec<usize> = (0..mesh.triangles.len()).collect();
     // Centroid values carried to the middle triangle of a four-way split, whose centroid is
@@ -241,7 +298,7 @@ pub fn refine(
         }
         // 1. Probe points of the active triangles that may vary.
         enum Probe {
-            Edge { key: EdgeKey, side: SideKey },
+            Edge { key: EdgeKey, side: u32 },
             Centroid { t: usize },
         }
         let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
@@ -252,7 +309,7 @@ pub fn refine(
         // probe of this level (Err).
         let mut id_probes: Vec<(u32, u32, Result<u32, u32>)> = Vec::new();
         let mut pending: std::collections::HashSet<IdEdge> = Default::default();
-        let mut pending_side: HashMap<(EdgeKey, SideKey), u32> = HashMap::new();
+        let mut pending_side: HashMap<(EdgeKey, u32), u32> = HashMap::new();
         for &t in &active {
             let tri = mesh.triangles[t];
             let p = tri.map(|v| pos[v as usize]);
@@ -263,7 +320,7 @@ pub fn refine(
                 continue;
             }
             let face = mesh.faces[t];
-            let side = side_key(face);
+            let side = edges.side(face);
             let centroid = (p[0] + p[1] + p[2]) / 3.0;
             // Large: probes could miss a whole shadow inside it, cast by something smaller
             // than it between it and an emitter: split while there is one; leave it when
@@ -306,7 +363,7 @@ pub fn refine(
                 }
                 let (ka, kb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                 let key = if ka <= kb { (ka, kb) } else { (kb, ka) };
-                if let Some(&at) = by_side.get(&(key, side)) {
+                if let Some(at) = edges.find(&key, side) {
                     id_probes.push((a, b, Ok(at)));
                     continue;
                 }
@@ -358,9 +415,9 @@ pub fn refine(
         for (i, ((probe, _, _), vals)) in probes.into_iter().zip(results).enumerate() {
             match probe {
                 Probe::Edge { key, side } => {
-                    stored[i] = evaluated.len() as u32;
-                    by_side.insert((key, side), stored[i]);
-                    evaluated.push(vals);
+                    stored[i] = (evaluated.len() / ns) as u32;
+                    edges.store(key, side, stored[i]);
+                    evaluated.extend_from_slice(&vals);
                 }
                 Probe::Centroid { t } => {
                     if centroid_off(t, &vals) {
@@ -380,13 +437,15 @@ pub fn refine(
         };
         for (a, b, at) in id_probes {
             let at = at.unwrap_or_else(|i| stored[i as usize]);
-            let vals = &evaluated[at as usize];
+            let vals = &evaluated[at as usize * ns..][..ns];
             let off = (0..soft_lights.len()).any(|s| {
                 let l = soft_lights[s];
                 let lerp = 0.5 * (mesh.values[a as usize][l] + mesh.values[b as usize][l]);
                 (vals[s].0 - lerp).abs() > tol
             });
-            *edges.entry(edge_key(a, b, &pos)).or_insert(false) |= off && len_ok(a, b);
+            if off && len_ok(a, b) {
+                edges.mark(&edge_key(a, b, &pos));
+            }
             id_values.insert(id_edge(a, b), at);
         }
         for t in forced {
@@ -394,9 +453,7 @@ pub fn refine(
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 if len_ok(a, b) {
-                    if let Some(e) = edges.get_mut(&edge_key(a, b, &pos)) {
-                        *e = true;
-                    }
+                    edges.mark(&edge_key(a, b, &pos));
                 }
             }
         }
@@ -407,11 +464,7 @@ pub fn refine(
             .triangles
             .iter()
             .map(|tri| {
-                std::array::from_fn(|k| {
-                    edges
-                        .get(&edge_key(tri[k], tri[(k + 1) % 3], &pos))
-                        .is_some_and(|&e| e)
-                })
+                std::array::from_fn(|k| edges.splits(&edge_key(tri[k], tri[(k + 1) % 3], &pos)))
             })
             .collect();
         // A triangle that never probed an edge split from the other side (it was skipped
@@ -429,7 +482,8 @@ pub fn refine(
                 }
                 let key = edge_key(a, b, &pos);
                 let face = mesh.faces[t];
-                if let Some(&at) = by_side.get(&(key, side_key(face))) {
+                let side = edges.sides.get(&side_key(face));
+                if let Some(at) = side.and_then(|&s| edges.find(&key, s)) {
                     id_values.insert(ids, at);
                     continue;
                 }
@@ -446,8 +500,8 @@ pub fn refine(
             .collect();
         stats.evaluations += found.len() as u64;
         for ((ids, _, _), vals) in missing.into_iter().zip(found) {
-            id_values.insert(ids, evaluated.len() as u32);
-            evaluated.push(vals);
+            id_values.insert(ids, (evaluated.len() / ns) as u32);
+            evaluated.extend_from_slice(&vals);
         }
         let mut next_active = Vec::new();
         let mut replaced: Vec<Option<Vec<[u32; 3]>>> = vec![None; n_before];
@@ -472,7 +526,7 @@ pub fn refine(
                         let (pa, pb) = (pos_key(pos[a as usize]), pos_key(pos[b as usize]));
                         let (lo, hi) = if pa <= pb { (a, b) } else { (b, a) };
                         let r = mid_recipe(&mesh.recipes[lo as usize], &mesh.recipes[hi as usize]);
-                        let soft = &evaluated[id_values[&vkey] as usize];
+                        let soft = &evaluated[id_values[&vkey] as usize * ns..][..ns];
                         let (ua, ub) = (a as usize, b as usize);
                         let mut vals = mesh.values[ua].clone();
                         let mut irrs: Vec<(f64, f64)> = mesh.irradiance[ua]
