@@ -31,10 +31,15 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::silhouette::{classify_vertex, VertexRole};
+use super::fatray::{self, Element, FatRay};
+use super::predicates::Line;
+use super::silhouette::{classify_silhouette, classify_vertex, EdgeRole, VertexRole};
 use super::{
-    family_boundaries, swath, Discontinuity, FaceRef, LineFamily, SceneFaces, VisibilityStats,
+    family_boundaries, swath, Discontinuity, FaceRef, LineFamily, SceneFaces, TracePoint,
+    VisibilityStats,
 };
+use crate::accel::Ray;
+use crate::mesh::NONE;
 use crate::scene::{Emitter, Light};
 
 /// Which events of area lights are traced.
@@ -44,7 +49,8 @@ pub enum AreaEvents {
     Off,
     /// The EV swaths from the emitters' corners.
     Corners,
-    /// The EV swaths and the VE wedges of the emitters' edges.
+    /// The EV swaths, the VE wedges of the emitters' edges and the EEE swaths (an emitter
+    /// edge and two occluder edges) ended by E4 lines.
     CornersAndEdges,
 }
 
@@ -104,19 +110,63 @@ fn light_events(
     let beyond = |p: DVec3| e.direction.dot(p) - plane_offset > eps;
     let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
     let corners = e.corners();
-    for &corner in &corners {
+    let n = corners.len();
+    // The VEE lines the EV swaths and VE wedges find, per emitter edge (k: corners k, k+1):
+    // the candidates of the EEE swaths.
+    let mut vee: Vec<(usize, [Element; 2])> = Vec::new();
+    for (k, &corner) in corners.iter().enumerate() {
         stats.emitter_corners += 1;
         let family = LineFamily::Point { pos: corner };
-        family_boundaries(faces, occluders, &family, &casts, l, eps, all, stats);
+        let mut found = Vec::new();
+        let sink = wedges.then_some(&mut found);
+        family_boundaries(faces, occluders, &family, &casts, l, eps, all, stats, sink);
+        // Corner k ends emitter edges k − 1 and k.
+        for pair in found {
+            vee.push(((k + n - 1) % n, pair));
+            vee.push((k, pair));
+        }
     }
     if !wedges {
         return;
     }
-    for k in 0..corners.len() {
-        let edge = (corners[k], corners[(k + 1) % corners.len()]);
+    for k in 0..n {
+        let edge = (corners[k], corners[(k + 1) % n]);
         stats.emitter_edges += 1;
-        vertex_wedges(faces, occluders, edge, &beyond, l, eps, all, stats);
+        let mut found = Vec::new();
+        vertex_wedges(
+            faces, occluders, edge, &beyond, l, eps, all, stats, &mut found,
+        );
+        vee.extend(found.into_iter().map(|pair| (k, pair)));
     }
+    let candidates = eee_candidates(faces, &vee);
+    let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+    let (found, found_stats) = candidates
+        .par_iter()
+        .map(|&(k, e1, e2)| {
+            let mut st = VisibilityStats::default();
+            let mut out = Vec::new();
+            trace_eee(
+                faces,
+                edges[k],
+                e.direction,
+                [e1, e2],
+                l,
+                eps,
+                &mut st,
+                &mut out,
+            );
+            (out, st)
+        })
+        .reduce(
+            || (Vec::new(), VisibilityStats::default()),
+            |(mut a, mut sa), (b, sb)| {
+                a.extend(b);
+                sa += sb;
+                (a, sa)
+            },
+        );
+    all.extend(found);
+    *stats += found_stats;
 }
 
 /// The VE events of emitter edge `edge`: for every occluder vertex beyond the emitter's
@@ -133,6 +183,7 @@ fn vertex_wedges(
     eps: f64,
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
+    vee: &mut Vec<[Element; 2]>,
 ) {
     for &i in occluders {
         let mesh = &faces.prepared.instances[i];
@@ -150,15 +201,15 @@ fn vertex_wedges(
                 around[v as usize].push(g as u32);
             }
         }
-        let (found, found_stats) = (0..mesh.weld.positions.len())
+        let (found, found_stats, found_vee) = (0..mesh.weld.positions.len())
             .into_par_iter()
             .fold(
-                || (Vec::new(), VisibilityStats::default()),
-                |(mut out, mut st), v| {
+                || (Vec::new(), VisibilityStats::default(), Vec::new()),
+                |(mut out, mut st, mut esls), v| {
                     let pos = mesh.weld.positions[v];
                     let own = &around[v];
                     if own.is_empty() || !beyond(pos) {
-                        return (out, st);
+                        return (out, st, esls);
                     }
                     let wedges: Vec<[DVec3; 2]> = own
                         .iter()
@@ -176,7 +227,7 @@ fn vertex_wedges(
                         .collect();
                     st.vertices_tested += 1;
                     if !grazed_from_edge(pos, &wedges, edge, eps) {
-                        return (out, st);
+                        return (out, st, esls);
                     }
                     st.ve_wedges += 1;
                     let mut pieces = Vec::new();
@@ -190,6 +241,7 @@ fn vertex_wedges(
                         eps,
                         &mut st,
                         &mut pieces,
+                        &mut esls,
                     );
                     for p in pieces {
                         // A closed surface's face turned from the lines is in its own
@@ -208,19 +260,21 @@ fn vertex_wedges(
                             light,
                         });
                     }
-                    (out, st)
+                    (out, st, esls)
                 },
             )
             .reduce(
-                || (Vec::new(), VisibilityStats::default()),
-                |(mut a, mut sa), (b, sb)| {
+                || (Vec::new(), VisibilityStats::default(), Vec::new()),
+                |(mut a, mut sa, mut va), (b, sb, vb)| {
                     a.extend(b);
                     sa += sb;
-                    (a, sa)
+                    va.extend(vb);
+                    (a, sa, va)
                 },
             );
         all.extend(found);
         *stats += found_stats;
+        vee.extend(found_vee);
     }
 }
 
@@ -272,6 +326,533 @@ fn grazed_from_edge(v: DVec3, wedges: &[[DVec3; 2]], edge: (DVec3, DVec3), eps: 
         .map(|w| 0.5 * (w[0] + w[1]))
         .chain([0.0, 1.0])
         .any(|s| classify_vertex(v, wedges, at(s)) == VertexRole::Generator)
+}
+
+/// The EEE candidates: (emitter edge, E1, E2) with E1 < E2 two occluder edges sharing no
+/// vertex, from the VEE lines found along the EV swaths and VE wedges (`vee`: emitter
+/// edge, natives). A VE wedge's VEE line names a vertex and an edge: each edge at that
+/// vertex is paired with it (the wedge's lines through the vertex are the limits of the
+/// EEE swaths of those edges). Sorted, deduplicated.
+fn eee_candidates(
+    faces: &SceneFaces,
+    vee: &[(usize, [Element; 2])],
+) -> Vec<(usize, Element, Element)> {
+    // The edges at each named vertex, per instance (one pass over the instance's edges).
+    let mut vertices: Vec<(u32, u32)> = vee
+        .iter()
+        .filter_map(|(_, [a, _])| match *a {
+            Element::Vertex { instance, vertex } => Some((instance, vertex)),
+            Element::Edge { .. } => None,
+        })
+        .collect();
+    vertices.sort_unstable();
+    vertices.dedup();
+    let mut at_vertex: Vec<((u32, u32), u32)> = Vec::new();
+    let mut instances: Vec<u32> = vertices.iter().map(|v| v.0).collect();
+    instances.dedup();
+    for i in instances {
+        let topo = &faces.prepared.instances[i as usize].topology;
+        for (e, edge) in topo.edges.iter().enumerate() {
+            for v in edge.v {
+                if vertices.binary_search(&(i, v)).is_ok() {
+                    at_vertex.push(((i, v), e as u32));
+                }
+            }
+        }
+    }
+    at_vertex.sort_unstable();
+    let ends = |e: &Element| match *e {
+        Element::Edge { instance, edge } => {
+            let v = faces.prepared.instances[instance as usize].topology.edges[edge as usize].v;
+            Some((instance, v))
+        }
+        Element::Vertex { .. } => None,
+    };
+    let mut out = Vec::new();
+    let mut push = |k: usize, a: Element, b: Element| {
+        let (Some((ia, va)), Some((ib, vb))) = (ends(&a), ends(&b)) else {
+            return;
+        };
+        // Edges through one vertex: their lines all pass through it (a VE wedge).
+        if a == b || (ia == ib && va.iter().any(|v| vb.contains(v))) {
+            return;
+        }
+        out.push((k, a.min(b), a.max(b)));
+    };
+    for &(k, [a, b]) in vee {
+        match a {
+            Element::Edge { .. } => push(k, a, b),
+            Element::Vertex { instance, vertex } => {
+                let from = at_vertex.partition_point(|x| x.0 < (instance, vertex));
+                for &(key, edge) in &at_vertex[from..] {
+                    if key != (instance, vertex) {
+                        break;
+                    }
+                    push(k, Element::Edge { instance, edge }, b);
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The line of an EEE family at one point of the emitter edge: from `x` along `dir`
+/// (unit, away from the emitter), meeting the two occluder edges' lines at distances
+/// `lambda` along it and parameters `u` along the edges.
+#[derive(Debug, Clone, Copy)]
+struct FamilyLine {
+    x: DVec3,
+    dir: DVec3,
+    lambda: [f64; 2],
+    u: [f64; 2],
+}
+
+/// What the family's line at one t does: outside the swath (an edge missed or not a
+/// silhouette), blocked before the farther edge, landing on a receiver face (global id), or
+/// on nothing that receives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LineState {
+    Off,
+    Blocked,
+    Lands(u32),
+    Unlanded,
+}
+
+/// A sample of the family: its t on the emitter edge and what its line does there.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    t: f64,
+    state: LineState,
+}
+
+/// An EEE swath: the lines from the points e(t) of emitter edge `x0`–`x1` that meet both
+/// occluder edges `edges` (the lines of a ruled quadric).
+struct Eee<'a> {
+    faces: &'a SceneFaces<'a>,
+    x0: DVec3,
+    x1: DVec3,
+    /// The emitter's direction of travel (its lit side).
+    away: DVec3,
+    edges: [[DVec3; 2]; 2],
+    natives: [Element; 2],
+    /// The third corners of each edge's faces (the silhouette test).
+    opposite: [Vec<DVec3>; 2],
+    eps: f64,
+}
+
+/// Initial samples per piece of the emitter edge between structural cuts: features of the
+/// family narrower than this (a thin blocker in the middle of a swath) can be missed.
+const EEE_SAMPLES: usize = 16;
+/// Deepest bisection of a sample interval.
+const EEE_MAX_DEPTH: u32 = 48;
+
+impl Eee<'_> {
+    fn x(&self, t: f64) -> DVec3 {
+        self.x0 + (self.x1 - self.x0) * t
+    }
+
+    /// The family's line at t: through e(t), in the planes through e(t) and each edge.
+    fn line(&self, t: f64) -> Option<FamilyLine> {
+        let x = self.x(t);
+        let n = self.edges.map(|[a, b]| (a - x).cross(b - x));
+        let d = n[0].cross(n[1]);
+        // The two planes (nearly) coincide: no single line.
+        if !(d.length() > 1e-9 * n[0].length() * n[1].length()) {
+            return None;
+        }
+        let mut dir = d.normalize();
+        if dir.dot(self.away) < 0.0 {
+            dir = -dir;
+        }
+        let mut lambda = [0.0; 2];
+        let mut u = [0.0; 2];
+        for i in 0..2 {
+            // The closest points of the line and edge i's line (they meet: coplanar).
+            let [a, b] = self.edges[i];
+            let (e, w) = (b - a, x - a);
+            let (bb, cc, dd, ee) = (dir.dot(e), e.dot(e), dir.dot(w), e.dot(w));
+            let den = cc - bb * bb;
+            if !(den > 1e-12 * cc) {
+                return None;
+            }
+            lambda[i] = (bb * ee - cc * dd) / den;
+            u[i] = (ee - bb * dd) / den;
+        }
+        Some(FamilyLine { x, dir, lambda, u })
+    }
+
+    /// Whether the line meets both edges within them, beyond the emitter, and both are
+    /// silhouettes seen from its point on the emitter.
+    fn in_swath(&self, l: &FamilyLine) -> bool {
+        (0..2).all(|i| {
+            let [a, b] = self.edges[i];
+            (0.0..=1.0).contains(&l.u[i])
+                && l.lambda[i] > self.eps
+                && classify_silhouette(
+                    a,
+                    b,
+                    &self.opposite[i],
+                    &LineFamily::Point { pos: l.x },
+                    self.eps,
+                ) == EdgeRole::Generator
+        })
+    }
+
+    fn state(&self, t: f64) -> LineState {
+        let Some(l) = self.line(t) else {
+            return LineState::Off;
+        };
+        if !self.in_swath(&l) {
+            return LineState::Off;
+        }
+        let far = l.lambda[0].max(l.lambda[1]);
+        let Some(line) = Line::new(l.x, l.dir) else {
+            return LineState::Off;
+        };
+        // Unoccluded from the emitter to the farther edge, meeting both (an ESL's test).
+        let ray = FatRay {
+            line,
+            t_min: 0.0,
+            t_max: far + 2.0 * self.eps,
+            eps: self.eps,
+        };
+        let (c, _) = fatray::cast(self.faces, &ray);
+        if !self.natives.iter().all(|n| c.met(n, self.faces)) {
+            return LineState::Blocked;
+        }
+        let hit = self.faces.bvh.closest_hit(
+            &Ray::new(l.x, l.dir),
+            far + self.eps,
+            far + 2.0 * self.faces.diagonal,
+        );
+        let Some(h) = hit else {
+            return LineState::Unlanded;
+        };
+        let g = h.prim as usize;
+        let r = self.faces.faces[g];
+        let mesh = &self.faces.prepared.instances[r.instance as usize];
+        // A closed surface's face turned from the line is in its own shadow there.
+        let away =
+            mesh.closed[r.face as usize] && mesh.face_normals[r.face as usize].dot(l.dir) >= 0.0;
+        if self.faces.is_receiver[g] && !away {
+            LineState::Lands(g as u32)
+        } else {
+            LineState::Unlanded
+        }
+    }
+
+    /// Where the line at t meets the plane of face `g` (None: along it).
+    fn point_on(&self, t: f64, g: u32) -> Option<DVec3> {
+        let l = self.line(t)?;
+        let tri = &self.faces.tris[g as usize];
+        let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+        let den = n.dot(l.dir);
+        if den.abs() <= 1e-12 * n.length() || !den.is_finite() {
+            return None;
+        }
+        let p = l.x + l.dir * (n.dot(tri[0] - l.x) / den);
+        p.is_finite().then_some(p)
+    }
+
+    /// The values of t where the family's structure changes in closed form (each affine in
+    /// t): the line through an end of one edge (e(t) in the plane through that end and the
+    /// other edge: the VEE lines) and where e(t) crosses the plane of an edge's face (its
+    /// silhouette status changes), with 0 and 1, sorted.
+    fn cuts(&self) -> Vec<f64> {
+        let mut cuts = vec![0.0, 1.0];
+        let dx = self.x1 - self.x0;
+        let mut plane = |n: DVec3, p: DVec3| {
+            let den = n.dot(dx);
+            if den != 0.0 {
+                let t = n.dot(p - self.x0) / den;
+                if t > 0.0 && t < 1.0 {
+                    cuts.push(t);
+                }
+            }
+        };
+        for i in 0..2 {
+            let [a, b] = self.edges[1 - i];
+            for v in self.edges[i] {
+                plane((a - v).cross(b - v), v);
+            }
+            let [p, q] = self.edges[i];
+            for &o in &self.opposite[i] {
+                plane((q - p).cross(o - p), p);
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        cuts
+    }
+
+    /// Samples strictly between `a` and `b`, in order, into `out`: bisected where the state
+    /// changes (until the landing points are ε/100 apart), and where a landing's chord is
+    /// farther than ε/2 from the conic's point at its middle.
+    fn refine(&self, a: Sample, b: Sample, depth: u32, out: &mut Vec<Sample>) {
+        if depth >= EEE_MAX_DEPTH || b.t - a.t <= 1e-13 {
+            return;
+        }
+        let tm = 0.5 * (a.t + b.t);
+        let landed = match (a.state, b.state) {
+            (LineState::Lands(g), _) => Some((g, a.t)),
+            (_, LineState::Lands(g)) => Some((g, b.t)),
+            _ => None,
+        };
+        if a.state != b.state {
+            let Some((g, _)) = landed else {
+                // No piece on either side: where exactly it changes does not matter.
+                return;
+            };
+            if let (Some(pa), Some(pb)) = (self.point_on(a.t, g), self.point_on(b.t, g)) {
+                if (pa - pb).length() <= 0.01 * self.eps {
+                    return;
+                }
+            }
+        } else {
+            let Some((g, _)) = landed else {
+                return;
+            };
+            let pts = [a.t, tm, b.t].map(|t| self.point_on(t, g));
+            if let [Some(pa), Some(pm), Some(pb)] = pts {
+                if distance_to_segment(pm, pa, pb) <= 0.5 * self.eps {
+                    return;
+                }
+            }
+        }
+        let m = Sample {
+            t: tm,
+            state: self.state(tm),
+        };
+        self.refine(a, m, depth + 1, out);
+        out.push(m);
+        self.refine(m, b, depth + 1, out);
+    }
+
+    /// The point of face `g` (global id) on its edge nearest `p`, as the canonical edge
+    /// point both faces of the edge agree on (Interior if the edge is not a welded one).
+    fn edge_point_near(&self, g: u32, p: DVec3) -> (Option<(u32, u32)>, TracePoint) {
+        let r = self.faces.faces[g as usize];
+        let mesh = &self.faces.prepared.instances[r.instance as usize];
+        let w = mesh.triangles[r.face as usize];
+        let tri = &self.faces.tris[g as usize];
+        let k = (0..3)
+            .min_by(|&i, &j| {
+                let di = distance_to_segment(p, tri[i], tri[(i + 1) % 3]);
+                let dj = distance_to_segment(p, tri[j], tri[(j + 1) % 3]);
+                di.total_cmp(&dj)
+            })
+            .unwrap_or(0);
+        let (a, b) = (w[k], w[(k + 1) % 3]);
+        let (lo, hi) = (a.min(b), a.max(b));
+        let (plo, phi) = (
+            mesh.weld.positions[lo as usize],
+            mesh.weld.positions[hi as usize],
+        );
+        let e = phi - plo;
+        let t = ((p - plo).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+        let pos = plo + e * t;
+        let edge = mesh.topology.face_edges[r.face as usize][k];
+        if edge == NONE || !t.is_finite() {
+            return (None, TracePoint::Interior(pos));
+        }
+        (
+            Some((r.instance, edge)),
+            TracePoint::Edge {
+                instance: r.instance,
+                edge,
+                t,
+                pos,
+            },
+        )
+    }
+
+    /// Whether face `g` has the welded edge `edge` (instance, id).
+    fn has_edge(&self, g: u32, edge: (u32, u32)) -> bool {
+        let r = self.faces.faces[g as usize];
+        r.instance == edge.0
+            && self.faces.prepared.instances[r.instance as usize]
+                .topology
+                .face_edges[r.face as usize]
+                .contains(&edge.1)
+    }
+}
+
+fn distance_to_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let e = b - a;
+    let l2 = e.length_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(e) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + e * t)).length()
+}
+
+/// Traces the EEE swath of emitter edge `emitter` (lit side `away`) and occluder edges
+/// `natives` (E1, E2): the t range of the emitter edge is cut where the family's structure
+/// changes in closed form ([`Eee::cuts`]: VEE lines, silhouette changes, the emitter's
+/// corners); in each piece where the line meets both edges as silhouettes, the line is
+/// sampled and bisected where its fat-ray validity or landing face changes (E4 lines with
+/// an occluder's edge, or a receiver's edge), and the landing points on each receiver face
+/// (a conic arc) are joined by chords within ε/2 of it. Appends the segments.
+#[allow(clippy::too_many_arguments)]
+fn trace_eee(
+    faces: &SceneFaces,
+    emitter: (DVec3, DVec3),
+    away: DVec3,
+    natives: [Element; 2],
+    light: u32,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<Discontinuity>,
+) {
+    let edge_of = |e: &Element| -> Option<([DVec3; 2], Vec<DVec3>)> {
+        let Element::Edge { instance, edge } = *e else {
+            return None;
+        };
+        let mesh = &faces.prepared.instances[instance as usize];
+        let v = mesh.topology.edges[edge as usize].v;
+        let opposite = mesh
+            .topology
+            .faces_of_edge(edge)
+            .iter()
+            .filter_map(|&f| {
+                let tri = mesh.triangles[f as usize];
+                tri.iter()
+                    .find(|c| !v.contains(c))
+                    .map(|&c| mesh.weld.positions[c as usize])
+            })
+            .collect();
+        Some((v.map(|w| mesh.weld.positions[w as usize]), opposite))
+    };
+    let (Some((p, op)), Some((q, oq))) = (edge_of(&natives[0]), edge_of(&natives[1])) else {
+        return;
+    };
+    stats.eee_candidates += 1;
+    let eee = Eee {
+        faces,
+        x0: emitter.0,
+        x1: emitter.1,
+        away,
+        edges: [p, q],
+        natives,
+        opposite: [op, oq],
+        eps,
+    };
+    let before = out.len();
+    let cuts = eee.cuts();
+    for w in cuts.windows(2) {
+        let (lo, hi) = (w[0], w[1]);
+        if hi - lo <= 1e-12 {
+            continue;
+        }
+        // Constant in closed form between cuts: decided once, at the middle.
+        match eee.line(0.5 * (lo + hi)) {
+            Some(l) if eee.in_swath(&l) => {}
+            _ => continue,
+        }
+        // The ends just inside (exactly at a cut the line lies along a face or through an
+        // edge's end, where the tests are undecided).
+        let nudge = 1e-9 * (hi - lo);
+        let mut samples: Vec<Sample> = Vec::with_capacity(4 * EEE_SAMPLES);
+        let grid: Vec<Sample> = (0..=EEE_SAMPLES)
+            .map(|i| {
+                let t = lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64;
+                let t = t.clamp(lo + nudge, hi - nudge);
+                Sample {
+                    t,
+                    state: eee.state(t),
+                }
+            })
+            .collect();
+        samples.push(grid[0]);
+        for pair in grid.windows(2) {
+            eee.refine(pair[0], pair[1], 0, &mut samples);
+            samples.push(pair[1]);
+        }
+        land_runs(&eee, &samples, light, stats, out);
+    }
+    if out.len() > before {
+        stats.eee_swaths += 1;
+    }
+}
+
+/// The segments of the runs of samples landing on one face: chords between the samples,
+/// ended on the face's edge where the next run lands on another face (one canonical edge
+/// point, shared when the faces share the edge), at the last landing sample elsewhere (an
+/// E4 line when the line is blocked or lands on an occluder beyond it).
+fn land_runs(
+    eee: &Eee,
+    samples: &[Sample],
+    light: u32,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<Discontinuity>,
+) {
+    let mut carried: Option<(Option<(u32, u32)>, TracePoint)> = None;
+    let mut i = 0;
+    while i < samples.len() {
+        let LineState::Lands(g) = samples[i].state else {
+            carried = None;
+            i += 1;
+            continue;
+        };
+        let mut j = i;
+        while j + 1 < samples.len() && samples[j + 1].state == samples[i].state {
+            j += 1;
+        }
+        let mut pts: Vec<TracePoint> = Vec::new();
+        let start_on_edge = match carried.take() {
+            Some((Some(edge), tp)) if eee.has_edge(g, edge) => Some(tp),
+            Some(_) => eee
+                .point_on(samples[i].t, g)
+                .map(|p| eee.edge_point_near(g, p).1),
+            None => None,
+        };
+        let first = if start_on_edge.is_some() { i + 1 } else { i };
+        if i > 0 && start_on_edge.is_none() && samples[i - 1].state != LineState::Off {
+            stats.e4_lines += 1;
+        }
+        pts.extend(start_on_edge);
+        for s in &samples[first..=j] {
+            if let Some(p) = eee.point_on(s.t, g) {
+                pts.push(TracePoint::Interior(p));
+            }
+        }
+        if let Some(next) = samples.get(j + 1) {
+            match next.state {
+                LineState::Lands(_) => {
+                    if let Some(p) = eee.point_on(samples[j].t, g) {
+                        let (edge, tp) = eee.edge_point_near(g, p);
+                        // The last sample lies within ε/100 of the edge: the edge point
+                        // replaces it.
+                        if pts.len() > 1 {
+                            pts.pop();
+                        }
+                        pts.push(tp.clone());
+                        carried = Some((edge, tp));
+                    }
+                }
+                LineState::Off => {}
+                LineState::Blocked | LineState::Unlanded => stats.e4_lines += 1,
+            }
+        }
+        for pair in pts.windows(2) {
+            if pair[0].position() == pair[1].position() {
+                continue;
+            }
+            stats.discontinuity_segments += 1;
+            stats.eee_segments += 1;
+            out.push(Discontinuity {
+                receiver: eee.faces.faces[g as usize],
+                a: pair[0].clone(),
+                b: pair[1].clone(),
+                light,
+            });
+        }
+        i = j + 1;
+    }
 }
 
 #[cfg(test)]
@@ -399,7 +980,17 @@ mod tests {
             .map(|k| {
                 let edge = (c[k], c[(k + 1) % 4]);
                 let (mut out, mut st) = (Vec::new(), VisibilityStats::default());
-                vertex_wedges(&faces, &[1], edge, &beyond, 0, EPS, &mut out, &mut st);
+                vertex_wedges(
+                    &faces,
+                    &[1],
+                    edge,
+                    &beyond,
+                    0,
+                    EPS,
+                    &mut out,
+                    &mut st,
+                    &mut Vec::new(),
+                );
                 assert_eq!(st.ve_segments as usize, out.len());
                 (edge, out)
             })
@@ -554,5 +1145,226 @@ mod tests {
             }
         }
         assert!(wedges_landing > 0);
+    }
+
+    /// The EEE swath of the emitter edge from (−1.4, 3, −1.4) to (1.4, 3, 1.4) (the emitter faces
+    /// down) and two skew border edges of sheets, E1 at height 2 along z and E2 rising from
+    /// height 0.6 to 1.6, over the 20 × 20 ground at y = 0 (instance 0, the only receiver),
+    /// with `extra` occluders: the segments and counters.
+    const E1: [DVec3; 2] = [DVec3::new(0.2, 2.0, -0.8), DVec3::new(0.2, 2.0, 0.8)];
+    const E2: [DVec3; 2] = [DVec3::new(-0.8, 0.6, 0.3), DVec3::new(0.8, 1.6, 0.1)];
+    const X0: DVec3 = DVec3::new(-1.4, 3.0, -1.4);
+    const X1: DVec3 = DVec3::new(1.4, 3.0, 1.4);
+    const EEE_EPS: f64 = 1e-3;
+
+    fn eee_trace(extra: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<Discontinuity>, VisibilityStats) {
+        let sheet1 = (
+            vec![E1[0], E1[1], DVec3::new(0.7, 2.0, 0.0)],
+            vec![[0, 1, 2]],
+        );
+        let sheet2 = (
+            vec![E2[0], E2[1], DVec3::new(0.0, 1.1, 1.0)],
+            vec![[0, 1, 2]],
+        );
+        let mut meshes = vec![square(10.0, 0.0), sheet1, sheet2];
+        meshes.extend(extra.iter().cloned());
+        let p = prepared_exact(&meshes);
+        let occluders: Vec<usize> = (1..meshes.len()).collect();
+        let faces = SceneFaces::new(&p, &[0], &occluders, 30.0);
+        let edge = |i: usize, ends: [DVec3; 2]| {
+            let mesh = &p.instances[i];
+            let e = (0..mesh.topology.edges.len())
+                .find(|&e| {
+                    let v = mesh.topology.edges[e]
+                        .v
+                        .map(|w| mesh.weld.positions[w as usize]);
+                    (v[0] == ends[0] && v[1] == ends[1]) || (v[0] == ends[1] && v[1] == ends[0])
+                })
+                .expect("the edge");
+            Element::Edge {
+                instance: i as u32,
+                edge: e as u32,
+            }
+        };
+        let (mut st, mut out) = (VisibilityStats::default(), Vec::new());
+        let natives = [edge(1, E1), edge(2, E2)];
+        trace_eee(
+            &faces,
+            (X0, X1),
+            DVec3::NEG_Y,
+            natives,
+            0,
+            EEE_EPS,
+            &mut st,
+            &mut out,
+        );
+        assert_eq!(st.eee_segments as usize, out.len());
+        (out, st)
+    }
+
+    /// The line from e(t) meeting E1 and E2, computed independently of the tracer: E1's
+    /// point in the plane through e(t) and E2; its parameters along E1 and E2 and its
+    /// point on the ground.
+    fn predicted(t: f64) -> (f64, f64, DVec3) {
+        let x = X0 + (X1 - X0) * t;
+        let m = (E2[0] - x).cross(E2[1] - x);
+        let u1 = m.dot(x - E1[0]) / m.dot(E1[1] - E1[0]);
+        let q1 = E1[0] + (E1[1] - E1[0]) * u1;
+        // Where the line x → q1 crosses E2's line: in the plane through E2 and the
+        // direction across both.
+        let d = q1 - x;
+        let e2 = E2[1] - E2[0];
+        let n = e2.cross(d.cross(e2));
+        let along = n.dot(E2[0] - x) / n.dot(d);
+        let u2 = (x + d * along - E2[0]).dot(e2) / e2.length_squared();
+        (u1, u2, x + d * (x.y / (x.y - q1.y)))
+    }
+
+    /// The t range where the line meets both edges within them: cut where it passes an
+    /// edge's end (e(t) in the plane through that end and the other edge: affine in t).
+    fn predicted_range() -> (f64, f64) {
+        let mut ts = vec![0.0, 1.0];
+        for (ends, other) in [(E1, E2), (E2, E1)] {
+            for v in ends {
+                let m = (other[0] - v).cross(other[1] - v);
+                let t = m.dot(v - X0) / m.dot(X1 - X0);
+                if t > 0.0 && t < 1.0 {
+                    ts.push(t);
+                }
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        let inside = |t: f64| {
+            let (u1, u2, _) = predicted(t);
+            (0.0..=1.0).contains(&u1) && (0.0..=1.0).contains(&u2)
+        };
+        let w: Vec<(f64, f64)> = ts
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .filter(|w| inside(0.5 * (w.0 + w.1)))
+            .collect();
+        assert_eq!(w.len(), 1, "{ts:?}");
+        w[0]
+    }
+
+    /// Distance from `p` to the predicted trace over [t0, t1] (a dense polyline) and the t
+    /// of its nearest point.
+    fn off_trace(p: DVec3, (t0, t1): (f64, f64)) -> (f64, f64) {
+        let n = 20_000;
+        let pts: Vec<(f64, DVec3)> = (0..=n)
+            .map(|i| {
+                let t = t0 + (t1 - t0) * i as f64 / n as f64;
+                (t, predicted(t).2)
+            })
+            .collect();
+        pts.windows(2)
+            .map(|w| (distance_to_segment(p, w[0].1, w[1].1), w[0].0))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap()
+    }
+
+    #[test]
+    fn eee_trace_follows_the_conic_of_the_ruled_surface_over_its_t_range() {
+        let range = predicted_range();
+        assert!(
+            range.0 > 0.0 && range.1 < 1.0,
+            "{range:?}: ended by edge ends"
+        );
+        let (segs, st) = eee_trace(&[]);
+        assert_eq!(
+            (st.eee_candidates, st.eee_swaths, st.e4_lines),
+            (1, 1, 0),
+            "{st:?}"
+        );
+        // The trace is a curve: its ends' chord is far from its middle.
+        let (a, m, b) = (
+            predicted(range.0).2,
+            predicted(0.5 * (range.0 + range.1)).2,
+            predicted(range.1).2,
+        );
+        assert!(distance_to_segment(m, a, b) > 50.0 * EEE_EPS);
+        let (mut length, mut t_min, mut t_max) = (0.0, f64::MAX, f64::MIN);
+        for d in &segs {
+            assert_eq!(d.receiver.instance, 0);
+            let (p, q) = (d.a.position(), d.b.position());
+            for x in [p, q, (p + q) * 0.5] {
+                assert!(x.y.abs() < 1e-12, "{x}");
+                let (off, t) = off_trace(x, range);
+                assert!(off <= EEE_EPS, "{x} is {off} off the trace");
+                (t_min, t_max) = (t_min.min(t), t_max.max(t));
+            }
+            length += (q - p).length();
+        }
+        // It spans the predicted range (the ends are the VEE lines through edge ends) ...
+        let ends: Vec<DVec3> = segs
+            .iter()
+            .flat_map(|d| [d.a.position(), d.b.position()])
+            .collect();
+        for end in [a, b] {
+            let nearest = ends
+                .iter()
+                .map(|p| (*p - end).length())
+                .fold(f64::MAX, f64::min);
+            assert!(nearest < 1e-6, "no segment ends at {end}: {nearest}");
+        }
+        assert!(t_min - range.0 < 1e-3 && range.1 - t_max < 1e-3);
+        // ... whole: its chords are as long as the curve (within the chord tolerance).
+        let arc: f64 = (0..10_000)
+            .map(|i| {
+                let t = |k: f64| range.0 + (range.1 - range.0) * k / 10_000.0;
+                (predicted(t(i as f64 + 1.0)).2 - predicted(t(i as f64)).2).length()
+            })
+            .sum();
+        assert!(
+            length <= arc && length > arc * (1.0 - 1e-3),
+            "{length} vs {arc}"
+        );
+        // The ground's diagonal cuts it: both faces end it at one canonical edge point.
+        let on_edge: Vec<&TracePoint> = segs
+            .iter()
+            .flat_map(|d| [&d.a, &d.b])
+            .filter(|p| matches!(p, TracePoint::Edge { .. }))
+            .collect();
+        assert_eq!(on_edge.len(), 2, "{segs:?}");
+        assert_eq!(on_edge[0], on_edge[1]);
+        assert_ne!(
+            segs.first().unwrap().receiver,
+            segs.last().unwrap().receiver
+        );
+    }
+
+    #[test]
+    fn eee_trace_ends_at_the_e4_line_through_a_third_edge() {
+        // A sheet at height 2.5 whose border x = 0.1 the family's lines cross there at
+        // t = 1/2 exactly (e(t) and E1's point have mean x 1.4 t − 0.6): beyond, it hides both
+        // edges from the emitter. The piece ends on the E4 line through e(½), E1, E2 and
+        // that border.
+        let third = (
+            vec![
+                DVec3::new(0.1, 2.5, -3.0),
+                DVec3::new(0.1, 2.5, 3.0),
+                DVec3::new(3.0, 2.5, 0.0),
+            ],
+            vec![[0, 1, 2]],
+        );
+        let range = predicted_range();
+        assert!(range.0 < 0.5 && 0.5 < range.1, "{range:?}");
+        let e4 = predicted(0.5).2;
+        let (segs, st) = eee_trace(&[third]);
+        assert_eq!((st.eee_swaths, st.e4_lines), (1, 1), "{st:?}");
+        let mut nearest_end = f64::MAX;
+        for d in &segs {
+            for x in [d.a.position(), d.b.position()] {
+                let (off, t) = off_trace(x, range);
+                assert!(off <= EEE_EPS && t <= 0.5 + 1e-3, "{x}: {off}, t {t}");
+                nearest_end = nearest_end.min((x - e4).length());
+            }
+        }
+        // Within ESL precision: the fat line is blocked once it is ε inside the sheet,
+        // which the ground sees magnified (about 4× here: distances from the emitter).
+        assert!(
+            nearest_end <= 4.0 * 2.0 * EEE_EPS,
+            "E4 end {nearest_end} from {e4}"
+        );
     }
 }

@@ -149,6 +149,17 @@ pub struct VisibilityStats {
     pub ve_wedges: u64,
     /// Discontinuity segments from VE wedges (also in `discontinuity_segments`).
     pub ve_segments: u64,
+    /// EEE candidates traced: an emitter edge and a pair of occluder edges named by a VEE
+    /// line of the EV swaths or VE wedges ([`area`]).
+    pub eee_candidates: u64,
+    /// EEE candidates with at least one piece landing on a receiver.
+    pub eee_swaths: u64,
+    /// Discontinuity segments from EEE swaths, chords of their conic traces (also in
+    /// `discontinuity_segments`).
+    pub eee_segments: u64,
+    /// E4 lines ending EEE pieces: where the family's validity or landing changes at a
+    /// third occluder edge (found by bisection on the emitter edge).
+    pub e4_lines: u64,
 }
 
 impl AddAssign for VisibilityStats {
@@ -189,6 +200,10 @@ impl AddAssign for VisibilityStats {
         self.vertices_tested += o.vertices_tested;
         self.ve_wedges += o.ve_wedges;
         self.ve_segments += o.ve_segments;
+        self.eee_candidates += o.eee_candidates;
+        self.eee_swaths += o.eee_swaths;
+        self.eee_segments += o.eee_segments;
+        self.e4_lines += o.e4_lines;
     }
 }
 
@@ -399,7 +414,7 @@ pub fn hard_boundaries(
         };
         let in_cone = |a: DVec3, b: DVec3| in_light_cone(light, a, b);
         family_boundaries(
-            faces, occluders, &family, &in_cone, l as u32, eps, &mut all, &mut stats,
+            faces, occluders, &family, &in_cone, l as u32, eps, &mut all, &mut stats, None,
         );
     }
     (all, stats)
@@ -408,7 +423,8 @@ pub fn hard_boundaries(
 /// The boundaries of the lines of `family` (a hard light, or one corner of an area
 /// light's emitter: [`area`]) on every receiver face, tagged `light`, appended in a
 /// deterministic order (occluder instance, edge). Occluder edges for which `casts(a, b)`
-/// is false are skipped (outside a spot's cone, behind an emitter).
+/// is false are skipped (outside a spot's cone, behind an emitter). With `esls`, the
+/// natives of the valid VEE lines of the swaths are appended to it (in no particular order).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn family_boundaries(
     faces: &SceneFaces,
@@ -419,7 +435,9 @@ pub(crate) fn family_boundaries(
     eps: f64,
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
+    mut esls: Option<&mut Vec<[fatray::Element; 2]>>,
 ) {
+    let want_esls = esls.is_some();
     for &i in occluders {
         let mesh = &faces.prepared.instances[i];
         let topo = &mesh.topology;
@@ -433,16 +451,16 @@ pub(crate) fn family_boundaries(
         // Folded per worker range and concatenated in edge order (integer counters only,
         // so the result does not depend on the split): a result per edge held until the
         // end was the bake's memory peak (224 bytes × every edge of the scene).
-        let (found, found_stats) = (0..topo.edges.len())
+        let (found, found_stats, found_esls) = (0..topo.edges.len())
             .into_par_iter()
-            .fold(no_boundaries, |(mut out, mut st), e| {
+            .fold(no_boundaries, |(mut out, mut st, mut vee), e| {
                 let edge = &topo.edges[e];
                 let (a, b) = (
                     mesh.weld.positions[edge.v[0] as usize],
                     mesh.weld.positions[edge.v[1] as usize],
                 );
                 if !casts(a, b) {
-                    return (out, st);
+                    return (out, st, vee);
                 }
                 let incident = topo.faces_of_edge(e as u32);
                 let mut opposite = Vec::with_capacity(incident.len());
@@ -459,7 +477,8 @@ pub(crate) fn family_boundaries(
                     EdgeRole::Generator => {
                         st.silhouette_edges += 1;
                         let mut pieces = Vec::new();
-                        swath::trace_swath(
+                        let kept = vee.len();
+                        swath::trace_swath_with_esls(
                             a,
                             b,
                             (i as u32, e as u32),
@@ -469,7 +488,11 @@ pub(crate) fn family_boundaries(
                             eps,
                             &mut st,
                             &mut pieces,
+                            &mut vee,
                         );
+                        if !want_esls {
+                            vee.truncate(kept);
+                        }
                         for p in pieces {
                             if faces_away_closed(faces, p.receiver, family, &p.a) {
                                 continue;
@@ -486,20 +509,30 @@ pub(crate) fn family_boundaries(
                     EdgeRole::AlongLines => st.edges_along_lines += 1,
                     EdgeRole::Blocker => {}
                 }
-                (out, st)
+                (out, st, vee)
             })
-            .reduce(no_boundaries, |(mut a, mut sa), (b, sb)| {
+            .reduce(no_boundaries, |(mut a, mut sa, mut va), (b, sb, vb)| {
                 a.extend(b);
                 sa += sb;
-                (a, sa)
+                va.extend(vb);
+                (a, sa, va)
             });
         all.extend(found);
         *stats += found_stats;
+        if let Some(esls) = esls.as_deref_mut() {
+            esls.extend(found_esls);
+        }
     }
 }
 
-fn no_boundaries() -> (Vec<Discontinuity>, VisibilityStats) {
-    (Vec::new(), VisibilityStats::default())
+type Found = (
+    Vec<Discontinuity>,
+    VisibilityStats,
+    Vec<[fatray::Element; 2]>,
+);
+
+fn no_boundaries() -> Found {
+    (Vec::new(), VisibilityStats::default(), Vec::new())
 }
 
 /// Intersection lines of interpenetrating parts on every receiver face (light tag

@@ -213,6 +213,37 @@ pub fn trace_swath(
     stats: &mut VisibilityStats,
     out: &mut Vec<SwathPiece>,
 ) {
+    trace_swath_with_esls(
+        a,
+        b,
+        edge,
+        own,
+        family,
+        faces,
+        eps,
+        stats,
+        out,
+        &mut Vec::new(),
+    );
+}
+
+/// [`trace_swath`], also appending to `esls` the natives (this edge, then the other edge)
+/// of every valid VEE line found along the swath (an ESL through a second edge): for an
+/// emitter corner's swath, the pairs of occluder edges whose EEE swaths end there
+/// ([`super::area`]).
+#[allow(clippy::too_many_arguments)]
+pub fn trace_swath_with_esls(
+    a: DVec3,
+    b: DVec3,
+    edge: (u32, u32),
+    own: &[u32],
+    family: &LineFamily,
+    faces: &SceneFaces,
+    eps: f64,
+    stats: &mut VisibilityStats,
+    out: &mut Vec<SwathPiece>,
+    esls: &mut Vec<[Element; 2]>,
+) {
     let (instance, edge_id) = edge;
     let ends = faces.prepared.instances[instance as usize].topology.edges[edge_id as usize].v;
     let generator = Generator {
@@ -227,7 +258,7 @@ pub fn trace_swath(
         own,
         vertex_wedges: &[],
     };
-    trace(&generator, faces, eps, stats, out);
+    trace(&generator, faces, eps, stats, out, esls);
 }
 
 /// Processes the VE wedge of emitter edge `a`–`b` and occluder vertex `vertex` (its
@@ -238,7 +269,7 @@ pub fn trace_swath(
 /// test). The lines through the edge's ends (VV lines) bound the wedge; inside, it is cut
 /// by the lines through the vertex and an occluder edge crossing its plane (VEE) and where
 /// the vertex test changes (the lines along the vertex's own faces). Pushes the validated
-/// pieces.
+/// pieces, and to `esls` the natives (the vertex, the edge) of the valid VEE lines.
 #[allow(clippy::too_many_arguments)]
 pub fn trace_vertex_wedge(
     a: DVec3,
@@ -250,6 +281,7 @@ pub fn trace_vertex_wedge(
     eps: f64,
     stats: &mut VisibilityStats,
     out: &mut Vec<SwathPiece>,
+    esls: &mut Vec<[Element; 2]>,
 ) {
     let (instance, v, pos) = vertex;
     let generator = Generator {
@@ -265,7 +297,7 @@ pub fn trace_vertex_wedge(
         own,
         vertex_wedges: wedges,
     };
-    trace(&generator, faces, eps, stats, out);
+    trace(&generator, faces, eps, stats, out, esls);
 }
 
 /// A swath's generator: the segment `a`–`b` its lines are parameterised along (s = 0 at
@@ -333,13 +365,15 @@ fn query_parts(
 }
 
 /// Traces the swath of `gen`: the faces crossing its plane, its candidate ESLs cast and
-/// clustered, each piece between two kept ESLs validated by its midline.
+/// clustered, each piece between two kept ESLs validated by its midline. The natives of
+/// the valid ESLs through an edge besides the generator (VEE lines) go to `esls`.
 fn trace(
     gen: &Generator,
     faces: &SceneFaces,
     eps: f64,
     stats: &mut VisibilityStats,
     out: &mut Vec<SwathPiece>,
+    esls: &mut Vec<[Element; 2]>,
 ) {
     let own = gen.own;
     // The swath runs from the segment's lexicographically smaller end, so its events
@@ -546,6 +580,10 @@ fn trace(
             stats.esl_candidates += 1;
             if kept.iter().any(|c| natives.iter().all(|n| c.met(n, faces))) {
                 stats.esls_redundant += 1;
+                // Within ε of a kept line that met both: a VEE line too.
+                if matches!(x, Element::Edge { .. }) {
+                    esls.push(natives);
+                }
                 continue;
             }
             if hidden_in_plane(&frame, &segments, faces, ev, s_tol, eps) {
@@ -569,6 +607,9 @@ fn trace(
                     stats.degenerate_esls += 1;
                 } else {
                     stats.esls += 1;
+                }
+                if matches!(x, Element::Edge { .. }) {
+                    esls.push(natives);
                 }
                 kept.push(c);
             } else {
