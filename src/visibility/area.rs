@@ -500,37 +500,45 @@ impl Eee<'_> {
         })
     }
 
-    fn state(&self, t: f64) -> LineState {
-        let Some(l) = self.line(t) else {
-            return LineState::Off;
-        };
-        if !self.in_swath(&l) {
-            return LineState::Off;
-        }
+    /// The line at t if it is in the swath, and its fat-ray cast from the emitter to just
+    /// past the farther edge.
+    fn cast_at(&self, t: f64) -> Option<(FamilyLine, fatray::Cast)> {
+        let l = self.line(t).filter(|l| self.in_swath(l))?;
         let far = l.lambda[0].max(l.lambda[1]);
-        let Some(line) = Line::new(l.x, l.dir) else {
-            return LineState::Off;
-        };
-        // Unoccluded from the emitter to the farther edge, meeting both (an ESL's test).
         let ray = FatRay {
-            line,
+            line: Line::new(l.x, l.dir)?,
             t_min: 0.0,
             t_max: far + 2.0 * self.eps,
             eps: self.eps,
         };
-        let (c, _) = fatray::cast(self.faces, &ray);
+        Some((l, fatray::cast(self.faces, &ray).0))
+    }
+
+    /// The first face the line meets beyond the farther edge (global id).
+    fn first_beyond(&self, l: &FamilyLine) -> Option<u32> {
+        let far = l.lambda[0].max(l.lambda[1]);
+        self.faces
+            .bvh
+            .closest_hit(
+                &Ray::new(l.x, l.dir),
+                far + self.eps,
+                far + 2.0 * self.faces.diagonal,
+            )
+            .map(|h| h.prim)
+    }
+
+    fn state(&self, t: f64) -> LineState {
+        let Some((l, c)) = self.cast_at(t) else {
+            return LineState::Off;
+        };
+        // Unoccluded from the emitter to the farther edge, meeting both (an ESL's test).
         if !self.natives.iter().all(|n| c.met(n, self.faces)) {
             return LineState::Blocked;
         }
-        let hit = self.faces.bvh.closest_hit(
-            &Ray::new(l.x, l.dir),
-            far + self.eps,
-            far + 2.0 * self.faces.diagonal,
-        );
-        let Some(h) = hit else {
+        let Some(g) = self.first_beyond(&l) else {
             return LineState::Unlanded;
         };
-        let g = h.prim as usize;
+        let g = g as usize;
         let r = self.faces.faces[g];
         let mesh = &self.faces.prepared.instances[r.instance as usize];
         // A closed surface's face turned from the line is in its own shadow there.
@@ -666,6 +674,97 @@ impl Eee<'_> {
                 pos,
             },
         )
+    }
+
+    /// The exact E4 line near the change from landing (at `t_in`) to blocked or landing on
+    /// an occluder (at `t_out`): the t where the family's line meets the line of a third
+    /// edge, one the cast at `t_in` met besides the natives or one of the face hit at
+    /// `t_out`, within the segment. Searched outward from `t_out` past `t_in` (the fat
+    /// line is blocked only once ε inside, so the exact line is on the landing side) while
+    /// the landing point stays within 8ε, then bisected. The nearest such t, if any.
+    fn e4_exact(&self, t_in: f64, t_out: f64, g: u32) -> Option<f64> {
+        let (_, c) = self.cast_at(t_in)?;
+        let mut thirds: Vec<[DVec3; 2]> = Vec::new();
+        for (e, _) in &c.stabbed {
+            if let Element::Edge { instance, edge } = *e {
+                if self.natives.contains(e) {
+                    continue;
+                }
+                let mesh = &self.faces.prepared.instances[instance as usize];
+                let v = mesh.topology.edges[edge as usize].v;
+                thirds.push(v.map(|w| mesh.weld.positions[w as usize]));
+            }
+        }
+        if let Some(h) = self.line(t_out).and_then(|l| self.first_beyond(&l)) {
+            let tri = self.faces.tris[h as usize];
+            thirds.extend((0..3).map(|k| [tri[k], tri[(k + 1) % 3]]));
+        }
+        let p_in = self.point_on(t_in, g)?;
+        let meet = |t: f64, [a, b]: [DVec3; 2]| -> Option<f64> {
+            let l = self.line(t)?;
+            Some(l.dir.cross(b - a).dot(a - l.x))
+        };
+        let side = (t_in - t_out).signum();
+        let h = (t_in - t_out).abs();
+        let mut best: Option<f64> = None;
+        for third in thirds {
+            let Some(g_out) = meet(t_out, third) else {
+                continue;
+            };
+            let (mut near, mut far) = (t_out, t_out);
+            let mut found = false;
+            for k in 0..60 {
+                let t = t_out + side * h * 2f64.powi(k);
+                if !(0.0..=1.0).contains(&t)
+                    || self
+                        .point_on(t, g)
+                        .is_none_or(|p| (p - p_in).length() > 8.0 * self.eps)
+                {
+                    break;
+                }
+                let Some(gt) = meet(t, third) else {
+                    break;
+                };
+                (near, far) = (far, t);
+                if (gt > 0.0) != (g_out > 0.0) {
+                    found = true;
+                    break;
+                }
+            }
+            if !found {
+                continue;
+            }
+            // near: the last t on t_out's side, far: past the root.
+            let g_near = meet(near, third).unwrap_or(g_out);
+            for _ in 0..60 {
+                let m = 0.5 * (near + far);
+                match meet(m, third) {
+                    Some(gm) if (gm > 0.0) == (g_near > 0.0) => near = m,
+                    Some(_) => far = m,
+                    None => break,
+                }
+            }
+            let t = 0.5 * (near + far);
+            // It must meet the edge itself, beyond the emitter.
+            let Some(l) = self.line(t) else {
+                continue;
+            };
+            let [a, b] = third;
+            let (e, w) = (b - a, l.x - a);
+            let (bb, cc, dd, ee) = (l.dir.dot(e), e.dot(e), l.dir.dot(w), e.dot(w));
+            let den = cc - bb * bb;
+            if !(den > 1e-12 * cc) {
+                continue;
+            }
+            let (lambda, u) = ((bb * ee - cc * dd) / den, (ee - bb * dd) / den);
+            let slack = self.eps / cc.sqrt();
+            if lambda > 0.0 && u >= -slack && u <= 1.0 + slack {
+                if best.is_none_or(|b| (t - t_in).abs() < (b - t_in).abs()) {
+                    best = Some(t);
+                }
+            }
+        }
+        best
     }
 
     /// Whether face `g` has the welded edge `edge` (instance, id).
@@ -810,32 +909,51 @@ fn land_runs(
                 .map(|p| eee.edge_point_near(g, p).1),
             None => None,
         };
-        let first = if start_on_edge.is_some() { i + 1 } else { i };
-        if i > 0 && start_on_edge.is_none() && samples[i - 1].state != LineState::Off {
+        let mut first = if start_on_edge.is_some() { i + 1 } else { i };
+        let mut last = j;
+        let is_e4 = |k: usize| matches!(samples[k].state, LineState::Blocked | LineState::Unlanded);
+        // The run's ends on E4 lines, exactly where found (the samples beyond dropped).
+        let mut start_e4 = None;
+        if i > 0 && start_on_edge.is_none() && is_e4(i - 1) {
             stats.e4_lines += 1;
+            start_e4 = eee.e4_exact(samples[i].t, samples[i - 1].t, g);
+            if let Some(te) = start_e4 {
+                while first < last && samples[first].t < te {
+                    first += 1;
+                }
+            }
+        }
+        let mut end_e4 = None;
+        if j + 1 < samples.len() && is_e4(j + 1) {
+            stats.e4_lines += 1;
+            end_e4 = eee.e4_exact(samples[j].t, samples[j + 1].t, g);
+            if let Some(te) = end_e4 {
+                while last > first && samples[last].t > te {
+                    last -= 1;
+                }
+            }
         }
         pts.extend(start_on_edge);
-        for s in &samples[first..=j] {
+        let exact = |t: Option<f64>| t.and_then(|t| eee.point_on(t, g)).map(TracePoint::Interior);
+        pts.extend(exact(start_e4));
+        for s in &samples[first..=last] {
+            if start_e4.is_some_and(|te| s.t < te) || end_e4.is_some_and(|te| s.t > te) {
+                continue;
+            }
             if let Some(p) = eee.point_on(s.t, g) {
                 pts.push(TracePoint::Interior(p));
             }
         }
-        if let Some(next) = samples.get(j + 1) {
-            match next.state {
-                LineState::Lands(_) => {
-                    if let Some(p) = eee.point_on(samples[j].t, g) {
-                        let (edge, tp) = eee.edge_point_near(g, p);
-                        // The last sample lies within ε/100 of the edge: the edge point
-                        // replaces it.
-                        if pts.len() > 1 {
-                            pts.pop();
-                        }
-                        pts.push(tp.clone());
-                        carried = Some((edge, tp));
-                    }
+        pts.extend(exact(end_e4));
+        if let Some(LineState::Lands(_)) = samples.get(j + 1).map(|s| s.state) {
+            if let Some(p) = eee.point_on(samples[j].t, g) {
+                let (edge, tp) = eee.edge_point_near(g, p);
+                // The last sample lies within ε/100 of the edge: the edge point replaces it.
+                if pts.len() > 1 {
+                    pts.pop();
                 }
-                LineState::Off => {}
-                LineState::Blocked | LineState::Unlanded => stats.e4_lines += 1,
+                pts.push(tp.clone());
+                carried = Some((edge, tp));
             }
         }
         for pair in pts.windows(2) {
@@ -1356,15 +1474,61 @@ mod tests {
         for d in &segs {
             for x in [d.a.position(), d.b.position()] {
                 let (off, t) = off_trace(x, range);
-                assert!(off <= EEE_EPS && t <= 0.5 + 1e-3, "{x}: {off}, t {t}");
+                // Nothing past the E4 line (to the dense polyline's resolution).
+                assert!(off <= EEE_EPS && t <= 0.5 + 1e-4, "{x}: {off}, t {t}");
                 nearest_end = nearest_end.min((x - e4).length());
             }
         }
-        // Within ESL precision: the fat line is blocked once it is ε inside the sheet,
-        // which the ground sees magnified (about 4× here: distances from the emitter).
-        assert!(
-            nearest_end <= 4.0 * 2.0 * EEE_EPS,
-            "E4 end {nearest_end} from {e4}"
+        // The fat line is blocked only once it is ε inside the sheet; the end is then moved
+        // to where the family's line meets the sheet's border exactly.
+        assert!(nearest_end <= 1e-9, "E4 end {nearest_end} from {e4}");
+    }
+
+    #[test]
+    fn a_rect_light_over_two_skew_sheets_has_eee_swaths_from_its_vee_lines() {
+        // The two sheets of the EEE tests under a 2 × 2 rect light at height 3: the EV
+        // swaths and VE wedges find VEE lines through both sheets' borders, which name the
+        // pair; `corners` traces none.
+        let sheet1 = (
+            vec![E1[0], E1[1], DVec3::new(0.7, 2.0, 0.0)],
+            vec![[0, 1, 2]],
         );
+        let sheet2 = (
+            vec![E2[0], E2[1], DVec3::new(0.0, 1.1, 1.0)],
+            vec![[0, 1, 2]],
+        );
+        let p = prepared_exact(&[square(10.0, 0.0), sheet1, sheet2]);
+        let faces = SceneFaces::new(&p, &[0], &[1, 2], 30.0);
+        let rect = light(
+            LightKind::Rect {
+                width: 2.0,
+                height: 2.0,
+            },
+            DVec3::new(0.0, 3.0, 0.0),
+        );
+        let lights = [rect];
+        let (all, st) = area_boundaries(
+            &faces,
+            &[1, 2],
+            &lights,
+            AreaEvents::CornersAndEdges,
+            EEE_EPS,
+        );
+        assert!(
+            st.eee_candidates > 0 && st.eee_swaths > 0 && st.eee_segments > 0,
+            "{st:?}"
+        );
+        assert!(all.iter().all(|d| d.receiver.instance == 0));
+        let (_, corners) = area_boundaries(&faces, &[1, 2], &lights, AreaEvents::Corners, EEE_EPS);
+        assert_eq!((corners.eee_candidates, corners.eee_segments), (0, 0));
+        // Deterministic: the same segments again.
+        let (again, _) = area_boundaries(
+            &faces,
+            &[1, 2],
+            &lights,
+            AreaEvents::CornersAndEdges,
+            EEE_EPS,
+        );
+        assert_eq!(all, again);
     }
 }
