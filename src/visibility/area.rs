@@ -758,10 +758,12 @@ impl Eee<'_> {
             }
             let (lambda, u) = ((bb * ee - cc * dd) / den, (ee - bb * dd) / den);
             let slack = self.eps / cc.sqrt();
-            if lambda > 0.0 && u >= -slack && u <= 1.0 + slack {
-                if best.is_none_or(|b| (t - t_in).abs() < (b - t_in).abs()) {
-                    best = Some(t);
-                }
+            if lambda > 0.0
+                && u >= -slack
+                && u <= 1.0 + slack
+                && best.is_none_or(|b| (t - t_in).abs() < (b - t_in).abs())
+            {
+                best = Some(t);
             }
         }
         best
