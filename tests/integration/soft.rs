@@ -260,6 +260,14 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
         corners["discontinuity_segments"].as_u64().unwrap() + v.ve_segments,
         v.discontinuity_segments
     );
+    // The EEE candidates are traced, but the fixture's one occluder is a convex box: no line
+    // grazes two of its skew edges without entering it, so none lands.
+    assert!(all["eee_candidates"].as_u64().unwrap() > 0, "{all}");
+    assert_eq!(
+        (all["eee_swaths"].as_u64(), all["eee_segments"].as_u64()),
+        (Some(0), Some(0))
+    );
+    assert_eq!(corners["eee_candidates"], 0);
     let (bi, ni, _) = open_edges(&path);
     let (bo, no, _) = open_edges(&out);
     assert!(
@@ -267,4 +275,44 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
         "boundary {bi} → {bo}"
     );
     assert_eq!(no, ni);
+
+    // The Cornell box under its emissive ceiling has EEE swaths (edges of the two blocks and
+    // the walls): the output with them is valid, crack-free, deterministic and accurate.
+    let cornell = shared_scene("CornellBox-Original/CornellBox-Original.glb");
+    let light = ["--emissive-lights", "--no-scene-lights"];
+    let (c2, c1) = (
+        dir.path().join("cornell.glb"),
+        dir.path().join("cornell_t1.glb"),
+    );
+    for (o, threads) in [(&c2, "2"), (&c1, "1")] {
+        let mut a = vec!["bake", s(&cornell), "-o", s(o), "--area-events=all"];
+        a.extend(light);
+        a.extend(["--tolerance", "0.02", "--threads", threads, "-q"]);
+        epsbake_ok(&a);
+    }
+    assert_valid(&[&c2]);
+    assert_eq!(
+        std::fs::read(&c2).unwrap(),
+        std::fs::read(&c1).unwrap(),
+        "the Cornell box output depends on the thread count"
+    );
+    let (bi, ni, _) = open_edges(&cornell);
+    let (bo, no, _) = open_edges(&c2);
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "Cornell boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni);
+    let opts = BakeOptions {
+        emissive_lights: true,
+        scene_lights: false,
+        area_events: true,
+        ..analytic(0.02)
+    };
+    let scene = epsbake::scene::load(&cornell).expect("load");
+    let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+    let v = bake.analytic.expect("analytic stats").visibility;
+    assert!(v.eee_swaths > 0 && v.eee_segments > 0, "{v:?}");
+    let (err, _) = mean_error(&cornell, &opts, 2000, 256);
+    assert!(err <= 0.02, "Cornell box mean error with EEE swaths {err}");
 }
