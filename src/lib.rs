@@ -90,11 +90,11 @@ pub struct BakeOptions {
     pub emissive_lights: bool,
     /// `--tolerance`: largest interpolation error of soft shadows (analytic bake).
     pub tolerance: f64,
-    /// `--area-events`: split receivers along the EV events and VE wedges of polygonal
-    /// area lights before shading them (analytic bake; [`visibility::area`]).
+    /// `--area-events`: split receivers along the EV events, VE wedges and EEE swaths of
+    /// polygonal area lights before shading them (analytic bake; [`visibility::area`]).
     pub area_events: bool,
-    /// With `area_events`: also the VE wedges of the emitters' edges (default true; false
-    /// leaves the EV events alone, to measure what the wedges add).
+    /// With `area_events`: also the VE wedges and EEE swaths of the emitters' edges (default
+    /// true; false leaves the EV events alone, to measure what the edges add).
     pub area_wedges: bool,
 }
 

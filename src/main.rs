@@ -199,7 +199,7 @@ fn preview(args: PreviewArgs) -> Result<(), String> {
 enum AreaEventsArg {
     /// The EV events of the emitter's corners alone.
     Corners,
-    /// The EV events and the VE wedges of the emitter's edges.
+    /// The EV events, the VE wedges of the emitter's edges and the EEE swaths.
     All,
 }
 
@@ -300,7 +300,7 @@ struct BakeArgs {
     tolerance: f64,
     /// Analytic, area lights: first split the receivers along the events of emitters with at
     /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
-    /// value) the EV events and the VE wedges, `corners` the EV events alone.
+    /// value) the EV events, the VE wedges and the EEE swaths, `corners` the EV events alone.
     #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
     area_events: Option<AreaEventsArg>,
     /// Bake method.

@@ -1,6 +1,7 @@
 //! Area-light events with one generator on the emitter (as in the paper's soft shadows):
-//! the EV swaths (an emitter corner and an occluder edge) and the VE wedges (an emitter
-//! edge and an occluder vertex), with the VV and VEE extremal stabbing lines that cut them.
+//! the EV swaths (an emitter corner and an occluder edge), the VE wedges (an emitter edge
+//! and an occluder vertex) and the EEE swaths (an emitter edge and two occluder edges),
+//! with the VV, VEE and E4 extremal stabbing lines that cut them.
 //!
 //! EV: seen from one corner of a polygonal emitter, these are exactly the hard shadow
 //! boundaries of a point light at that corner: the same silhouette test, swaths, ESLs and
@@ -17,16 +18,29 @@
 //! (fat-ray cast from the emitter edge), and where the vertex test changes; each piece is
 //! validated by its midline and lands as one segment per receiver face.
 //!
+//! EEE: for an emitter edge e(t) and two occluder edges E1, E2, the line from e(t) meeting
+//! both lines is unique (the planes through e(t) and each edge meet in it); the lines sweep
+//! a ruled quadric, whose trace on a receiver face is a conic arc (`trace_eee`). The
+//! candidates are the pairs the VEE lines of the EV swaths and VE wedges name (the swath
+//! ends there, joining those events). The t range is cut in closed form where the line
+//! passes an end of either edge (VEE lines), where either edge's silhouette status changes
+//! (e(t) crosses one of its faces' planes) and at the emitter's corners; inside, the line is
+//! sampled and bisected where its fat-ray validity (both edges met, unoccluded from the
+//! emitter) or its landing face changes; pieces end on receiver edges at canonical edge
+//! points and on E4 lines (a third, occluder edge) exactly where the family meets that edge;
+//! the landing points are joined by chords within ε/2 of the conic. Not found: EEE swaths
+//! no VEE line names (their ends all E4 lines or emitter corners), and blockers narrower
+//! than the initial sampling (16 samples per piece of t).
+//!
 //! Across such a surface the irradiance of the emitter changes its derivative, so the
 //! segments go to the receivers tagged with the area light: the faces are split along them,
 //! and the exact per-vertex shading and the refinement of [`crate::shade`] start from a mesh
 //! whose edges already follow the penumbra's outline.
 //!
-//! Not covered: EEE swaths (an emitter edge and two occluder edges: ruled quadrics whose
-//! traces are conics) and the E4 lines that end them, and events with no generator on the
-//! emitter; the refinement places vertices along them. Disks and soft suns are regular
-//! polygons of many sides approximating a smooth outline: their corners and edges are not
-//! events of the real light, so only emitters with few corners are traced.
+//! Not covered: events with no generator on the emitter; the refinement places vertices
+//! along them. Disks and soft suns are regular polygons of many sides approximating a
+//! smooth outline: their corners and edges are not events of the real light, so only
+//! emitters with few corners are traced.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -58,10 +72,10 @@ pub enum AreaEvents {
 /// are shaded without events.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
-/// The EV (and with [`AreaEvents::CornersAndEdges`] the VE) events of every area light
-/// with at most [`MAX_EVENT_CORNERS`] corners,
+/// The EV (and with [`AreaEvents::CornersAndEdges`] the VE and EEE) events of every area
+/// light with at most [`MAX_EVENT_CORNERS`] corners,
 /// tagged with its light index, in a deterministic order (light; EV: corner, occluder,
-/// edge; then VE: emitter edge, occluder, vertex).
+/// edge; then VE: emitter edge, occluder, vertex; then EEE: emitter edge, edge pair).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
@@ -84,8 +98,8 @@ pub fn area_boundaries(
 }
 
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then,
-/// with `wedges`, the VE wedges of its edges. Nothing for distant emitters or emitters with
-/// more than [`MAX_EVENT_CORNERS`] corners.
+/// with `wedges`, the VE wedges and EEE swaths of its edges. Nothing for distant emitters or
+/// emitters with more than [`MAX_EVENT_CORNERS`] corners.
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
