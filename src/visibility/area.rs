@@ -931,8 +931,8 @@ fn land_runs(
         // The run's ends on E4 lines, exactly where found (the samples beyond dropped).
         let mut start_e4 = None;
         if i > 0 && start_on_edge.is_none() && is_e4(i - 1) {
-            stats.e4_lines += 1;
             start_e4 = eee.e4_exact(samples[i].t, samples[i - 1].t, g);
+            stats.e4_lines += u64::from(start_e4.is_some());
             if let Some(te) = start_e4 {
                 while first < last && samples[first].t < te {
                     first += 1;
@@ -941,8 +941,8 @@ fn land_runs(
         }
         let mut end_e4 = None;
         if j + 1 < samples.len() && is_e4(j + 1) {
-            stats.e4_lines += 1;
             end_e4 = eee.e4_exact(samples[j].t, samples[j + 1].t, g);
+            stats.e4_lines += u64::from(end_e4.is_some());
             if let Some(te) = end_e4 {
                 while last > first && samples[last].t > te {
                     last -= 1;

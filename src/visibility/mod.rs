@@ -157,8 +157,9 @@ pub struct VisibilityStats {
     /// Discontinuity segments from EEE swaths, chords of their conic traces (also in
     /// `discontinuity_segments`).
     pub eee_segments: u64,
-    /// E4 lines ending EEE pieces: where the family's validity or landing changes at a
-    /// third occluder edge (found by bisection on the emitter edge).
+    /// E4 lines ending EEE pieces: where the family's line meets a third, occluder edge
+    /// beyond which it is blocked or lands on that occluder (found by bisection on the
+    /// emitter edge, then solved exactly).
     pub e4_lines: u64,
 }
 
