@@ -11,8 +11,8 @@
 //! `EPSBAKE_BENCH_ONLY=TEXT`: only the cases whose name contains TEXT;
 //! `EPSBAKE_BENCH_MAX_SUBDIVIDE=K`: the sampled baseline stops at `--subdivide K` at most
 //! (the bunny's K=3 alone takes many minutes);
-//! `EPSBAKE_BENCH_AREA_EVENTS=ev|all`: the analytic bakes with `--area-events`, the EV
-//! events alone (`ev`) or with the VE wedges (`all`).
+//! `EPSBAKE_BENCH_AREA_EVENTS=ev|edges|all`: the analytic bakes with `--area-events`, the
+//! EV events alone (`ev`), with the VE wedges (`edges`), and with the EEE swaths (`all`).
 
 mod common;
 
@@ -27,6 +27,7 @@ use epsbake::geom::DVec3;
 use epsbake::reference::truth::compare;
 use epsbake::scene::emitters::AreaLightSpec;
 use epsbake::scene::Scene;
+use epsbake::visibility::area::AreaEvents;
 use epsbake::{BakeOptions, Method, NoProgress};
 
 use common::median;
@@ -193,8 +194,9 @@ fn main() {
         };
         (case.setup)(&scene, &mut opts);
         match std::env::var("EPSBAKE_BENCH_AREA_EVENTS").as_deref() {
-            Ok("ev") => (opts.area_events, opts.area_wedges) = (true, false),
-            Ok("all") => opts.area_events = true,
+            Ok("ev") => opts.area_events = AreaEvents::Corners,
+            Ok("edges") => opts.area_events = AreaEvents::CornersAndEdges,
+            Ok("all") => opts.area_events = AreaEvents::All,
             _ => {}
         }
         let mut best_error = f64::INFINITY;

@@ -90,12 +90,9 @@ pub struct BakeOptions {
     pub emissive_lights: bool,
     /// `--tolerance`: largest interpolation error of soft shadows (analytic bake).
     pub tolerance: f64,
-    /// `--area-events`: split receivers along the EV events, VE wedges and EEE swaths of
-    /// polygonal area lights before shading them (analytic bake; [`visibility::area`]).
-    pub area_events: bool,
-    /// With `area_events`: also the VE wedges and EEE swaths of the emitters' edges (default
-    /// true; false leaves the EV events alone, to measure what the edges add).
-    pub area_wedges: bool,
+    /// `--area-events`: which events of polygonal area lights split the receivers before
+    /// they are shaded (analytic bake; [`visibility::area`]; default none).
+    pub area_events: visibility::area::AreaEvents,
 }
 
 impl Default for BakeOptions {
@@ -116,8 +113,7 @@ impl Default for BakeOptions {
             area_lights: Vec::new(),
             emissive_lights: false,
             tolerance: Tolerance::DEFAULT_SHADE,
-            area_events: false,
-            area_wedges: true,
+            area_events: visibility::area::AreaEvents::Off,
         }
     }
 }
@@ -279,11 +275,7 @@ pub fn bake(scene: &Scene, opts: &BakeOptions, progress: &dyn Progress) -> Resul
             occluder_bvh,
             &tolerance,
             opts.sampled.samples,
-            match (opts.area_events, opts.area_wedges) {
-                (false, _) => visibility::area::AreaEvents::Off,
-                (true, false) => visibility::area::AreaEvents::Corners,
-                (true, true) => visibility::area::AreaEvents::CornersAndEdges,
-            },
+            opts.area_events,
             progress,
         );
         return Ok(Bake {

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use epsbake::geom::{DVec3, EpsilonSpec};
 use epsbake::plan::NameGlob;
+use epsbake::visibility::area::AreaEvents;
 use epsbake::{BakeOptions, Method, Progress};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -199,7 +200,9 @@ fn preview(args: PreviewArgs) -> Result<(), String> {
 enum AreaEventsArg {
     /// The EV events of the emitter's corners alone.
     Corners,
-    /// The EV events, the VE wedges of the emitter's edges and the EEE swaths.
+    /// The EV events and the VE wedges of the emitter's edges.
+    Edges,
+    /// The EV events, the VE wedges and the EEE swaths.
     All,
 }
 
@@ -300,7 +303,8 @@ struct BakeArgs {
     tolerance: f64,
     /// Analytic, area lights: first split the receivers along the events of emitters with at
     /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
-    /// value) the EV events, the VE wedges and the EEE swaths, `corners` the EV events alone.
+    /// value) the EV events, the VE wedges and the EEE swaths, `edges` the EV events and the
+    /// VE wedges, `corners` the EV events alone.
     #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
     area_events: Option<AreaEventsArg>,
     /// Bake method.
@@ -405,8 +409,12 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         },
         epsilon,
         tolerance: args.tolerance,
-        area_events: args.area_events.is_some(),
-        area_wedges: args.area_events != Some(AreaEventsArg::Corners),
+        area_events: match args.area_events {
+            None => AreaEvents::Off,
+            Some(AreaEventsArg::Corners) => AreaEvents::Corners,
+            Some(AreaEventsArg::Edges) => AreaEvents::CornersAndEdges,
+            Some(AreaEventsArg::All) => AreaEvents::All,
+        },
         ..args.scene.bake_options()?
     };
     opts.sampled.subdivide = args.subdivide;

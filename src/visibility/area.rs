@@ -56,23 +56,26 @@ use crate::accel::Ray;
 use crate::mesh::NONE;
 use crate::scene::{Emitter, Light};
 
-/// Which events of area lights are traced.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which events of area lights are traced (each level adds to the one before).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
 pub enum AreaEvents {
     /// None: the refinement alone places vertices in penumbrae.
+    #[default]
     Off,
     /// The EV swaths from the emitters' corners.
     Corners,
-    /// The EV swaths, the VE wedges of the emitters' edges and the EEE swaths (an emitter
-    /// edge and two occluder edges) ended by E4 lines.
+    /// And the VE wedges of the emitters' edges.
     CornersAndEdges,
+    /// And the EEE swaths (an emitter edge and two occluder edges) ended by E4 lines.
+    All,
 }
 
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
 /// are shaded without events.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
-/// The EV (and with [`AreaEvents::CornersAndEdges`] the VE and EEE) events of every area
+/// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
+/// the EEE) events of every area
 /// light with at most [`MAX_EVENT_CORNERS`] corners,
 /// tagged with its light index, in a deterministic order (light; EV: corner, occluder,
 /// edge; then VE: emitter edge, occluder, vertex; then EEE: emitter edge, edge pair).
@@ -88,17 +91,16 @@ pub fn area_boundaries(
     if events == AreaEvents::Off {
         return (all, stats);
     }
-    let wedges = events == AreaEvents::CornersAndEdges;
     for (l, light) in lights.iter().enumerate() {
         light_events(
-            faces, occluders, light, l as u32, eps, wedges, &mut all, &mut stats,
+            faces, occluders, light, l as u32, eps, events, &mut all, &mut stats,
         );
     }
     (all, stats)
 }
 
-/// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then,
-/// with `wedges`, the VE wedges and EEE swaths of its edges. Nothing for distant emitters or
+/// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
+/// `events` asks, the VE wedges and the EEE swaths of its edges. Nothing for distant emitters or
 /// emitters with more than [`MAX_EVENT_CORNERS`] corners.
 #[allow(clippy::too_many_arguments)]
 fn light_events(
@@ -107,10 +109,14 @@ fn light_events(
     light: &Light,
     l: u32,
     eps: f64,
-    wedges: bool,
+    events: AreaEvents,
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
 ) {
+    let (wedges, eee) = (
+        events >= AreaEvents::CornersAndEdges,
+        events >= AreaEvents::All,
+    );
     let Some(e) = Emitter::of(light, eps) else {
         return;
     };
@@ -132,7 +138,7 @@ fn light_events(
         stats.emitter_corners += 1;
         let family = LineFamily::Point { pos: corner };
         let mut found = Vec::new();
-        let sink = wedges.then_some(&mut found);
+        let sink = eee.then_some(&mut found);
         family_boundaries(faces, occluders, &family, &casts, l, eps, all, stats, sink);
         // Corner k ends emitter edges k − 1 and k.
         for pair in found {
@@ -151,6 +157,9 @@ fn light_events(
             faces, occluders, edge, &beyond, l, eps, all, stats, &mut found,
         );
         vee.extend(found.into_iter().map(|pair| (k, pair)));
+    }
+    if !eee {
+        return;
     }
     let candidates = eee_candidates(faces, &vee);
     let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
@@ -1028,7 +1037,16 @@ mod tests {
         let p = scene();
         let faces = SceneFaces::new(&p, &[0, 1], &[1], 10.0);
         let (mut all, mut stats) = (Vec::new(), VisibilityStats::default());
-        light_events(&faces, &[1], light, 0, EPS, false, &mut all, &mut stats);
+        light_events(
+            &faces,
+            &[1],
+            light,
+            0,
+            EPS,
+            AreaEvents::Corners,
+            &mut all,
+            &mut stats,
+        );
         (all, stats)
     }
 
@@ -1523,13 +1541,7 @@ mod tests {
             DVec3::new(0.0, 3.0, 0.0),
         );
         let lights = [rect];
-        let (all, st) = area_boundaries(
-            &faces,
-            &[1, 2],
-            &lights,
-            AreaEvents::CornersAndEdges,
-            EEE_EPS,
-        );
+        let (all, st) = area_boundaries(&faces, &[1, 2], &lights, AreaEvents::All, EEE_EPS);
         assert!(
             st.eee_candidates > 0 && st.eee_swaths > 0 && st.eee_segments > 0,
             "{st:?}"
@@ -1538,13 +1550,7 @@ mod tests {
         let (_, corners) = area_boundaries(&faces, &[1, 2], &lights, AreaEvents::Corners, EEE_EPS);
         assert_eq!((corners.eee_candidates, corners.eee_segments), (0, 0));
         // Deterministic: the same segments again.
-        let (again, _) = area_boundaries(
-            &faces,
-            &[1, 2],
-            &lights,
-            AreaEvents::CornersAndEdges,
-            EEE_EPS,
-        );
+        let (again, _) = area_boundaries(&faces, &[1, 2], &lights, AreaEvents::All, EEE_EPS);
         assert_eq!(all, again);
     }
 }

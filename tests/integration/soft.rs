@@ -224,7 +224,7 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     let path = fixture("rect_light_over_plane.glb");
     let scene = epsbake::scene::load(&path).expect("load");
     let with = BakeOptions {
-        area_events: true,
+        area_events: epsbake::visibility::area::AreaEvents::All,
         ..analytic(0.04)
     };
     let bake = epsbake::bake(&scene, &with, &NoProgress).expect("bake");
@@ -335,7 +335,7 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     let opts = BakeOptions {
         emissive_lights: true,
         scene_lights: false,
-        area_events: true,
+        area_events: epsbake::visibility::area::AreaEvents::All,
         ..analytic(0.02)
     };
     let scene = epsbake::scene::load(&cornell).expect("load");
