@@ -55,7 +55,7 @@ fn short_label(r: &SettingResult) -> String {
         "analytic" => match r.tolerance {
             // Named when the sweep names tolerances (several, or not the default).
             Some(t) if r.label.contains(" tol=") => {
-                format!("ε={:.0e} tol={t:.0e}", r.epsilon_rel)
+                format!("ε={:.0e} tol={t}", r.epsilon_rel)
             }
             _ => format!("ε={:.0e}", r.epsilon_rel),
         },
