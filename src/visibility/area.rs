@@ -1309,15 +1309,22 @@ mod tests {
     const X1: DVec3 = DVec3::new(1.4, 3.0, 1.4);
     const EEE_EPS: f64 = 1e-3;
 
+    /// The two one-triangle sheets whose borders are the skew edges `E1` and `E2`.
+    fn skew_sheets() -> [(Vec<DVec3>, Vec<[u32; 3]>); 2] {
+        [
+            (
+                vec![E1[0], E1[1], DVec3::new(0.7, 2.0, 0.0)],
+                vec![[0, 1, 2]],
+            ),
+            (
+                vec![E2[0], E2[1], DVec3::new(0.0, 1.1, 1.0)],
+                vec![[0, 1, 2]],
+            ),
+        ]
+    }
+
     fn eee_trace(extra: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<Discontinuity>, VisibilityStats) {
-        let sheet1 = (
-            vec![E1[0], E1[1], DVec3::new(0.7, 2.0, 0.0)],
-            vec![[0, 1, 2]],
-        );
-        let sheet2 = (
-            vec![E2[0], E2[1], DVec3::new(0.0, 1.1, 1.0)],
-            vec![[0, 1, 2]],
-        );
+        let [sheet1, sheet2] = skew_sheets();
         let mut meshes = vec![square(10.0, 0.0), sheet1, sheet2];
         meshes.extend(extra.iter().cloned());
         let p = prepared_exact(&meshes);
@@ -1523,14 +1530,7 @@ mod tests {
         // The two sheets of the EEE tests under a 2 × 2 rect light at height 3: the EV
         // swaths and VE wedges find VEE lines through both sheets' borders, which name the
         // pair; `corners` traces none.
-        let sheet1 = (
-            vec![E1[0], E1[1], DVec3::new(0.7, 2.0, 0.0)],
-            vec![[0, 1, 2]],
-        );
-        let sheet2 = (
-            vec![E2[0], E2[1], DVec3::new(0.0, 1.1, 1.0)],
-            vec![[0, 1, 2]],
-        );
+        let [sheet1, sheet2] = skew_sheets();
         let p = prepared_exact(&[square(10.0, 0.0), sheet1, sheet2]);
         let faces = SceneFaces::new(&p, &[0], &[1, 2], 30.0);
         let rect = light(
