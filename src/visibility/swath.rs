@@ -1208,6 +1208,13 @@ fn segment_ends(faces: &SceneFaces, f: u32, d: &[f64; 3], tol: f64) -> Crossing 
     }
 }
 
+/// The segments face `f` leaves in the swath plane where the swath's lines run (see
+/// [`plane_segment`]), with their ranges of s, appended to `out`. Lines through a point
+/// (the light, or a wedge's vertex) have a parameter s that jumps through infinity across
+/// the line through that point parallel to the edge: a point light's lines lie beyond it
+/// (the part behind is dropped), a wedge's lines on both sides (the part between the
+/// emitter edge and the vertex, which may block, and the part beyond the vertex, where they
+/// land), so a face crossing it leaves one segment on each side.
 fn plane_segments(
     frame: &SwathFrame,
     faces: &SceneFaces,
