@@ -479,7 +479,7 @@ pub(crate) fn family_boundaries(
                         st.silhouette_edges += 1;
                         let mut pieces = Vec::new();
                         let kept = vee.len();
-                        swath::trace_swath_with_esls(
+                        swath::trace_swath(
                             a,
                             b,
                             (i as u32, e as u32),

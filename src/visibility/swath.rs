@@ -203,39 +203,12 @@ fn element_of(p: &TracePoint) -> Option<Element> {
 
 /// Processes the swath of silhouette edge `a`–`b` (world, origin-relative; `edge` = its
 /// instance and edge id, `a` at the edge's first vertex), whose own faces are `own` (global
-/// face ids, excluded). Pushes the validated pieces.
+/// face ids, excluded). Pushes the validated pieces, and to `esls` the natives (this edge,
+/// then the other edge) of every valid VEE line found along the swath (an ESL through a
+/// second edge): for an emitter corner's swath, the pairs of occluder edges whose EEE
+/// swaths end there ([`super::area`]).
 #[allow(clippy::too_many_arguments)]
 pub fn trace_swath(
-    a: DVec3,
-    b: DVec3,
-    edge: (u32, u32),
-    own: &[u32],
-    family: &LineFamily,
-    faces: &SceneFaces,
-    eps: f64,
-    stats: &mut VisibilityStats,
-    out: &mut Vec<SwathPiece>,
-) {
-    trace_swath_with_esls(
-        a,
-        b,
-        edge,
-        own,
-        family,
-        faces,
-        eps,
-        stats,
-        out,
-        &mut Vec::new(),
-    );
-}
-
-/// [`trace_swath`], also appending to `esls` the natives (this edge, then the other edge)
-/// of every valid VEE line found along the swath (an ESL through a second edge): for an
-/// emitter corner's swath, the pairs of occluder edges whose EEE swaths end there
-/// ([`super::area`]).
-#[allow(clippy::too_many_arguments)]
-pub fn trace_swath_with_esls(
     a: DVec3,
     b: DVec3,
     edge: (u32, u32),
@@ -1362,6 +1335,7 @@ mod tests {
             eps,
             &mut stats,
             &mut out,
+            &mut Vec::new(),
         );
         let key = |p: &TracePoint| p.position().to_array().map(|x| (x * 1e9).round() as i64);
         let mut ends: Vec<[[i64; 3]; 2]> = out
@@ -1469,6 +1443,7 @@ mod tests {
             EPS,
             &mut stats,
             &mut pieces,
+            &mut Vec::new(),
         );
         (pieces, stats)
     }
@@ -1629,6 +1604,7 @@ mod tests {
                 EPS,
                 &mut stats,
                 &mut pieces,
+                &mut Vec::new(),
             );
             assert_eq!(pieces.len(), 1, "{stats:?}");
             let end = [&pieces[0].a, &pieces[0].b]
