@@ -492,16 +492,8 @@ impl Eee<'_> {
         let mut lambda = [0.0; 2];
         let mut u = [0.0; 2];
         for i in 0..2 {
-            // The closest points of the line and edge i's line (they meet: coplanar).
-            let [a, b] = self.edges[i];
-            let (e, w) = (b - a, x - a);
-            let (bb, cc, dd, ee) = (dir.dot(e), e.dot(e), dir.dot(w), e.dot(w));
-            let den = cc - bb * bb;
-            if !(den > 1e-12 * cc) {
-                return None;
-            }
-            lambda[i] = (bb * ee - cc * dd) / den;
-            u[i] = (ee - bb * dd) / den;
+            // They meet (coplanar): at the closest points of the two lines.
+            (lambda[i], u[i]) = closest_on_lines(x, dir, self.edges[i])?;
         }
         Some(FamilyLine { x, dir, lambda, u })
     }
@@ -772,15 +764,10 @@ impl Eee<'_> {
             let Some(l) = self.line(t) else {
                 continue;
             };
-            let [a, b] = third;
-            let (e, w) = (b - a, l.x - a);
-            let (bb, cc, dd, ee) = (l.dir.dot(e), e.dot(e), l.dir.dot(w), e.dot(w));
-            let den = cc - bb * bb;
-            if !(den > 1e-12 * cc) {
+            let Some((lambda, u)) = closest_on_lines(l.x, l.dir, third) else {
                 continue;
-            }
-            let (lambda, u) = ((bb * ee - cc * dd) / den, (ee - bb * dd) / den);
-            let slack = self.eps / cc.sqrt();
+            };
+            let slack = self.eps / (third[1] - third[0]).length();
             if lambda > 0.0
                 && u >= -slack
                 && u <= 1.0 + slack
@@ -801,6 +788,19 @@ impl Eee<'_> {
                 .face_edges[r.face as usize]
                 .contains(&edge.1)
     }
+}
+
+/// The closest points of the line from `x` along unit `dir` and the line of edge `a`–`b`:
+/// (distance along the first, parameter along the edge: 0 at `a`, 1 at `b`). None when the
+/// lines are (nearly) parallel.
+fn closest_on_lines(x: DVec3, dir: DVec3, [a, b]: [DVec3; 2]) -> Option<(f64, f64)> {
+    let (e, w) = (b - a, x - a);
+    let (bb, cc, dd, ee) = (dir.dot(e), e.dot(e), dir.dot(w), e.dot(w));
+    let den = cc - bb * bb;
+    if !(den > 1e-12 * cc) {
+        return None;
+    }
+    Some(((bb * ee - cc * dd) / den, (ee - bb * dd) / den))
 }
 
 fn distance_to_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
