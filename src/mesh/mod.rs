@@ -73,6 +73,24 @@ impl InstanceMesh {
     pub fn face_positions(&self, f: usize) -> [DVec3; 3] {
         self.triangles[f].map(|i| self.weld.positions[i as usize])
     }
+
+    /// Welded edge `e`'s end positions and, per face of the edge, its corner off the edge
+    /// (the silhouette test's input; faces with no such corner are left out).
+    pub fn edge_and_opposite_corners(&self, e: u32) -> ([DVec3; 2], Vec<DVec3>) {
+        let v = self.topology.edges[e as usize].v;
+        let opposite = self
+            .topology
+            .faces_of_edge(e)
+            .iter()
+            .filter_map(|&f| {
+                let tri = self.triangles[f as usize];
+                tri.iter()
+                    .find(|c| !v.contains(c))
+                    .map(|&c| self.weld.positions[c as usize])
+            })
+            .collect();
+        (v.map(|w| self.weld.positions[w as usize]), opposite)
+    }
 }
 
 /// Counts over instances (summed with `+=`).

@@ -836,20 +836,7 @@ fn trace_eee(
         let Element::Edge { instance, edge } = *e else {
             return None;
         };
-        let mesh = &faces.prepared.instances[instance as usize];
-        let v = mesh.topology.edges[edge as usize].v;
-        let opposite = mesh
-            .topology
-            .faces_of_edge(edge)
-            .iter()
-            .filter_map(|&f| {
-                let tri = mesh.triangles[f as usize];
-                tri.iter()
-                    .find(|c| !v.contains(c))
-                    .map(|&c| mesh.weld.positions[c as usize])
-            })
-            .collect();
-        Some((v.map(|w| mesh.weld.positions[w as usize]), opposite))
+        Some(faces.prepared.instances[instance as usize].edge_and_opposite_corners(edge))
     };
     let (Some((p, op)), Some((q, oq))) = (edge_of(&natives[0]), edge_of(&natives[1])) else {
         return;

@@ -463,16 +463,12 @@ pub(crate) fn family_boundaries(
                 if !casts(a, b) {
                     return (out, st, vee);
                 }
-                let incident = topo.faces_of_edge(e as u32);
-                let mut opposite = Vec::with_capacity(incident.len());
-                let mut own = Vec::with_capacity(incident.len());
-                for &f in incident {
-                    let tri = mesh.triangles[f as usize];
-                    if let Some(c) = tri.iter().find(|v| **v != edge.v[0] && **v != edge.v[1]) {
-                        opposite.push(mesh.weld.positions[*c as usize]);
-                    }
-                    own.extend(global_of(f));
-                }
+                let (_, opposite) = mesh.edge_and_opposite_corners(e as u32);
+                let own: Vec<u32> = topo
+                    .faces_of_edge(e as u32)
+                    .iter()
+                    .filter_map(|&f| global_of(f))
+                    .collect();
                 st.edges_tested += 1;
                 match classify_silhouette(a, b, &opposite, family, eps) {
                     EdgeRole::Generator => {
