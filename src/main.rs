@@ -252,6 +252,12 @@ struct SceneArgs {
     /// Bake nodes moved by animations too, at their rest transform.
     #[arg(long)]
     include_animated: bool,
+    /// Analytic, area lights: first split the receivers along the events of emitters with at
+    /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
+    /// value) the EV events, the VE wedges and the EEE swaths, `edges` the EV events and the
+    /// VE wedges, `corners` the EV events alone.
+    #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
+    area_events: Option<AreaEventsArg>,
 }
 
 impl SceneArgs {
@@ -278,6 +284,12 @@ impl SceneArgs {
             area_lights,
             emissive_lights: self.emissive_lights,
             ground_plane: self.ground_plane.unwrap_or(0.0),
+            area_events: match self.area_events {
+                None => AreaEvents::Off,
+                Some(AreaEventsArg::Corners) => AreaEvents::Corners,
+                Some(AreaEventsArg::Edges) => AreaEvents::CornersAndEdges,
+                Some(AreaEventsArg::All) => AreaEvents::All,
+            },
             ..Default::default()
         };
         opts.sampled.samples = self.samples;
@@ -301,12 +313,6 @@ struct BakeArgs {
     /// Analytic, soft shadows: largest error of the interpolated value in penumbrae.
     #[arg(long, value_name = "T", default_value_t = 0.01)]
     tolerance: f64,
-    /// Analytic, area lights: first split the receivers along the events of emitters with at
-    /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
-    /// value) the EV events, the VE wedges and the EEE swaths, `edges` the EV events and the
-    /// VE wedges, `corners` the EV events alone.
-    #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
-    area_events: Option<AreaEventsArg>,
     /// Bake method.
     #[arg(long, value_enum, default_value = "analytic")]
     method: MethodArg,
@@ -409,12 +415,6 @@ fn bake(args: BakeArgs) -> Result<(), String> {
         },
         epsilon,
         tolerance: args.tolerance,
-        area_events: match args.area_events {
-            None => AreaEvents::Off,
-            Some(AreaEventsArg::Corners) => AreaEvents::Corners,
-            Some(AreaEventsArg::Edges) => AreaEvents::CornersAndEdges,
-            Some(AreaEventsArg::All) => AreaEvents::All,
-        },
         ..args.scene.bake_options()?
     };
     opts.sampled.subdivide = args.subdivide;

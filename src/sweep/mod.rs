@@ -22,6 +22,7 @@ use crate::geom::{EpsilonSpec, Tolerance};
 use crate::output::{write_atomic, WriteError};
 use crate::preview::{render, Camera, ColoredTriangle, RasterOptions};
 use crate::scene::{LoadError, Scene};
+use crate::visibility::area::AreaEvents;
 use crate::{BakeError, BakeOptions, Method, NoProgress};
 use locate::BakedLocator;
 use truth::{TruthGrid, TruthPoint, TruthSettings};
@@ -151,6 +152,9 @@ pub struct SweepReport {
     pub hard_lights_only: bool,
     /// The shading tolerances the analytic bakes ran at.
     pub tolerances: Vec<f64>,
+    /// The area-light events the analytic bakes traced (`--area-events`): "off", "corners",
+    /// "edges" or "all".
+    pub area_events: &'static str,
     /// Set when `--tolerance` listed several values but the scene has no soft light, so
     /// one bake per ε stood for all of them.
     pub tolerance_note: Option<String>,
@@ -570,6 +574,12 @@ pub fn sweep_file(
             .collect(),
         hard_lights_only: !soft,
         tolerances,
+        area_events: match opts.bake.area_events {
+            AreaEvents::Off => "off",
+            AreaEvents::Corners => "corners",
+            AreaEvents::CornersAndEdges => "edges",
+            AreaEvents::All => "all",
+        },
         tolerance_note,
         receiver_triangles: tris(&prepared.receivers),
         occluder_triangles: tris(&plan.occluders),

@@ -424,3 +424,37 @@ fn sweep_counts_multi_faces() {
     );
     assert!(t["blocker_fans"].as_u64().is_some(), "{t}");
 }
+
+#[test]
+fn sweep_traces_the_area_events_it_is_given() {
+    let args = |events: Option<&'static str>| {
+        let mut a = vec![
+            "--epsilon-rel",
+            "1e-4",
+            "--truth-points",
+            "500",
+            "--truth-rays",
+            "16",
+        ];
+        a.extend(events);
+        a
+    };
+    let segments = |report: &serde_json::Value| {
+        let a = analytic(report);
+        assert_eq!(a.len(), 1, "{report}");
+        a[0]["table1"]["discontinuity_segments"].as_u64().unwrap()
+    };
+    let off = sweep_json("rect_light_over_plane.glb", &args(None));
+    assert_eq!(off["area_events"], "off");
+    assert_eq!(
+        segments(&off),
+        0,
+        "no events, no segments under an area light"
+    );
+    let corners = sweep_json(
+        "rect_light_over_plane.glb",
+        &args(Some("--area-events=corners")),
+    );
+    assert_eq!(corners["area_events"], "corners");
+    assert!(segments(&corners) > 0, "{corners}");
+}
