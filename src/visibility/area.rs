@@ -37,10 +37,20 @@
 //! and the exact per-vertex shading and the refinement of [`crate::shade`] start from a mesh
 //! whose edges already follow the penumbra's outline.
 //!
+//! Disks and soft suns (and polygons of more than [`MAX_EVENT_CORNERS`] corners) are
+//! polygons of many sides standing for a smooth outline: most of their corners' events are
+//! artefacts of the polygon. What is real is the outline of each penumbra: for an occluder
+//! edge, the two planes through it that support the emitter (the outer boundary of the
+//! penumbra and the inner one of the umbra), through its extremal corners ([`Outline`]:
+//! found per edge in O(1) on a disk's regular polygon by walking from the circle's tangents,
+//! by comparing every corner on other polygons; an edge parallel to an emitter edge has
+//! both ends). Each corner traces the EV swaths of just the edges it is extremal for, so a
+//! disk or soft sun costs about two hard bakes whatever its corner count; a soft sun's
+//! corners are directions (parallel families). From [`AreaEvents::Corners`] up; their VE
+//! wedges and EEE swaths are not traced (the refinement places vertices along them).
+//!
 //! Not covered: events with no generator on the emitter; the refinement places vertices
-//! along them. Disks and soft suns are regular polygons of many sides approximating a
-//! smooth outline: their corners and edges are not events of the real light, so only
-//! emitters with few corners are traced.
+//! along them.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -54,7 +64,7 @@ use super::{
 };
 use crate::accel::Ray;
 use crate::mesh::NONE;
-use crate::scene::{Emitter, Light};
+use crate::scene::{Emitter, Light, LightKind};
 
 /// Which events of area lights are traced (each level adds to the one before).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
@@ -62,23 +72,26 @@ pub enum AreaEvents {
     /// None: the refinement alone places vertices in penumbrae.
     #[default]
     Off,
-    /// The EV swaths from the emitters' corners.
+    /// The EV swaths from the emitters' corners (a disk's, soft sun's or large polygon's:
+    /// from the corners where the planes through the edge support it, the outlines).
     Corners,
-    /// And the VE wedges of the emitters' edges.
+    /// And the VE wedges of the emitters' edges (emitters of at most
+    /// [`MAX_EVENT_CORNERS`] corners).
     CornersAndEdges,
     /// And the EEE swaths (an emitter edge and two occluder edges) ended by E4 lines.
     All,
 }
 
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
-/// are shaded without events.
+/// and distant ones get only the EV events of the penumbra and umbra outlines (each edge
+/// traced from its extremal corners).
 pub const MAX_EVENT_CORNERS: usize = 8;
 
 /// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
-/// the EEE) events of every area
-/// light with at most [`MAX_EVENT_CORNERS`] corners,
-/// tagged with its light index, in a deterministic order (light; EV: corner, occluder,
-/// edge; then VE: emitter edge, occluder, vertex; then EEE: emitter edge, edge pair).
+/// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
+/// outlines' EV events of the others, tagged with its light index, in a deterministic order
+/// (light; EV: corner, occluder, edge; then VE: emitter edge, occluder, vertex; then EEE:
+/// emitter edge, edge pair).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
@@ -100,8 +113,8 @@ pub fn area_boundaries(
 }
 
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
-/// `events` asks, the VE wedges and the EEE swaths of its edges. Nothing for distant emitters or
-/// emitters with more than [`MAX_EVENT_CORNERS`] corners.
+/// `events` asks, the VE wedges and the EEE swaths of its edges. Distant emitters and emitters
+/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines alone ([`outline_events`]).
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
@@ -120,15 +133,21 @@ fn light_events(
     let Some(e) = Emitter::of(light, eps) else {
         return;
     };
-    if e.distant || e.polygon.len() > MAX_EVENT_CORNERS {
-        return;
-    }
     let plane_offset = e.direction.dot(e.origin);
     // The emitter lights one side of its plane: an edge with no end beyond it by more than
     // ε casts no event (this drops the emitter's own mesh, which lies in it); a vertex
-    // casts none unless it is beyond it.
-    let beyond = |p: DVec3| e.direction.dot(p) - plane_offset > eps;
+    // casts none unless it is beyond it. A distant emitter lights everything.
+    let beyond = |p: DVec3| e.distant || e.direction.dot(p) - plane_offset > eps;
     let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
+    if e.distant || e.polygon.len() > MAX_EVENT_CORNERS {
+        // A disk, a soft sun or a large polygon: the penumbra and umbra outlines only.
+        let regular = matches!(
+            light.kind,
+            LightKind::Disk { .. } | LightKind::SoftSun { .. }
+        );
+        outline_events(faces, occluders, &e, regular, &casts, l, eps, all, stats);
+        return;
+    }
     let corners = e.corners();
     let n = corners.len();
     // The VEE lines the EV swaths and VE wedges find, per emitter edge (k: corners k, k+1):
@@ -139,7 +158,9 @@ fn light_events(
         let family = LineFamily::Point { pos: corner };
         let mut found = Vec::new();
         let sink = eee.then_some(&mut found);
-        family_boundaries(faces, occluders, &family, &casts, l, eps, all, stats, sink);
+        family_boundaries(
+            faces, occluders, &family, &casts, None, l, eps, all, stats, sink,
+        );
         // Corner k ends emitter edges k − 1 and k.
         for pair in found {
             vee.push(((k + n - 1) % n, pair));
@@ -190,6 +211,270 @@ fn light_events(
         );
     all.extend(found);
     *stats += found_stats;
+}
+
+/// Sine of the angle between two planes through an occluder edge under which two corners of
+/// an emitter span one supporting plane (the edge parallel to an emitter edge): both are
+/// extremal.
+const TIE_SINE: f64 = 1e-9;
+
+/// The corners of an emitter with many corners (a disk, a soft sun, a large polygon) as seen
+/// from the lines of occluder edges: which corners the planes through a line that support
+/// the emitter (every corner on one side) pass through.
+struct Outline {
+    /// A finite emitter's world corners, or a distant one's directions toward its corners.
+    at: Vec<DVec3>,
+    distant: bool,
+    /// A regular polygon (corner k at angle 2πk/n in the emitter's frame, convex): its
+    /// circumradius, for a first guess walked to the extremal corners; `None`: any polygon,
+    /// every corner is compared.
+    radius: Option<f64>,
+    origin: DVec3,
+    ex: DVec3,
+    ey: DVec3,
+    direction: DVec3,
+}
+
+impl Outline {
+    fn new(e: &Emitter, regular: bool) -> Outline {
+        // The shading sees corner q of a distant emitter from a receiving point c at
+        // c − direction + ex q.x + ey q.y (src/shade/soft.rs).
+        let at = if e.distant {
+            e.polygon
+                .iter()
+                .map(|q| -e.direction + e.ex * q.x + e.ey * q.y)
+                .collect()
+        } else {
+            e.corners()
+        };
+        Outline {
+            at,
+            distant: e.distant,
+            radius: regular.then(|| e.polygon[0].length()),
+            origin: e.origin,
+            ex: e.ex,
+            ey: e.ey,
+            direction: e.direction,
+        }
+    }
+
+    /// The line family of corner `k`: a point light there, or for a distant emitter the
+    /// parallel lines arriving from that corner of its disk of directions.
+    fn family(&self, k: usize) -> LineFamily {
+        if self.distant {
+            LineFamily::Parallel {
+                dir: -self.at[k].normalize(),
+            }
+        } else {
+            LineFamily::Point { pos: self.at[k] }
+        }
+    }
+
+    /// The corners (ascending, without repeats) whose plane through the line a + s d (`d`
+    /// unit) has every corner on one side, two but for ties; none when no plane through
+    /// the line supports the emitter (it meets the emitter, or lies in its plane).
+    fn extremal(&self, a: DVec3, d: DVec3, out: &mut Vec<u32>) {
+        let n = self.at.len();
+        let w: &dyn Fn(usize) -> DVec3 = if self.distant {
+            &|k| self.at[k]
+        } else {
+            &|k| self.at[k] - a
+        };
+        // > 0: corner j's plane is counter-clockwise about d of corner k's.
+        let side = |k: usize, j: usize| d.dot(w(k).cross(w(j)));
+        let tie = |k: usize, j: usize| TIE_SINE * d.cross(w(k)).length() * d.cross(w(j)).length();
+        let (lo, hi) = match self.radius {
+            Some(r) => {
+                let [g_lo, g_hi] = self.guesses(a, d, r);
+                // Convex: the planes' angle is unimodal around the polygon, so walking to a
+                // neighbour further round ends at the extremal corner; it never ends when
+                // the line meets the emitter (n steps).
+                let walk = |mut k: usize, sign: f64| -> Option<usize> {
+                    for _ in 0..=n {
+                        let (next, prev) = ((k + 1) % n, (k + n - 1) % n);
+                        if sign * side(k, next) > 0.0 {
+                            k = next;
+                        } else if sign * side(k, prev) > 0.0 {
+                            k = prev;
+                        } else {
+                            return Some(k);
+                        }
+                    }
+                    None
+                };
+                let (Some(lo), Some(hi)) = (walk(g_lo, -1.0), walk(g_hi, 1.0)) else {
+                    return;
+                };
+                (lo, hi)
+            }
+            None => {
+                let (mut lo, mut hi) = (0, 0);
+                for j in 1..n {
+                    if side(hi, j) > 0.0 {
+                        hi = j;
+                    }
+                    if side(lo, j) < 0.0 {
+                        lo = j;
+                    }
+                }
+                // The scan orders the corners only if they span less than a half-turn.
+                if (0..n).any(|j| side(hi, j) > tie(hi, j) || side(lo, j) < -tie(lo, j)) {
+                    return;
+                }
+                (lo, hi)
+            }
+        };
+        if !(side(lo, hi) > tie(lo, hi)) {
+            return;
+        }
+        let from = out.len();
+        for k in [lo, hi] {
+            out.push(k as u32);
+            let tied: Vec<usize> = match self.radius {
+                Some(_) => vec![(k + 1) % n, (k + n - 1) % n],
+                None => (0..n).collect(),
+            };
+            for j in tied {
+                if j != k && side(k, j).abs() <= tie(k, j) {
+                    out.push(j as u32);
+                }
+            }
+        }
+        out[from..].sort_unstable();
+        let mut kept = from;
+        for i in from..out.len() {
+            if i == from || out[i] != out[kept - 1] {
+                out[kept] = out[i];
+                kept += 1;
+            }
+        }
+        out.truncate(kept);
+    }
+
+    /// First guesses of the lower and upper extremal corners of a regular polygon of
+    /// circumradius `r`: the tangents of its circle from where the line a + s d meets the
+    /// emitter's plane (a distant emitter: the plane at unit distance, the line's direction
+    /// there), in the emitter's frame.
+    fn guesses(&self, a: DVec3, d: DVec3, r: f64) -> [usize; 2] {
+        let n = self.at.len();
+        let den = d.dot(self.direction);
+        let x = if self.distant {
+            -d / den
+        } else {
+            a + d * ((self.origin - a).dot(self.direction) / den) - self.origin
+        };
+        let x = glam::DVec2::new(x.dot(self.ex), x.dot(self.ey));
+        let angles = if x.is_finite() && x.length() < 1e12 * r {
+            let (phi, delta) = (x.y.atan2(x.x), (r / x.length()).min(1.0).acos());
+            [phi - delta, phi + delta]
+        } else {
+            // Parallel to the plane: the lines meet it at infinity along d.
+            let along = glam::DVec2::new(d.dot(self.ex), d.dot(self.ey));
+            let phi = along.y.atan2(along.x);
+            [
+                phi - 0.5 * std::f64::consts::PI,
+                phi + 0.5 * std::f64::consts::PI,
+            ]
+        };
+        angles.map(|t| {
+            let k = (t / std::f64::consts::TAU * n as f64).round();
+            if k.is_finite() {
+                (k as i64).rem_euclid(n as i64) as usize
+            } else {
+                0
+            }
+        })
+    }
+}
+
+/// The EV events of an emitter with many corners (`e`: a disk, a soft sun, a large
+/// polygon; `regular`: a disk polygon): for each occluder edge that `casts`, the swaths
+/// from its extremal corners only ([`Outline::extremal`]), the outlines of the penumbra
+/// and the umbra; the corners between stand for a smooth outline and cast none. Each
+/// corner traces its own edges ([`family_boundaries`]), the corners in parallel; appended
+/// in (corner, occluder, edge) order.
+#[allow(clippy::too_many_arguments)]
+fn outline_events(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    e: &Emitter,
+    regular: bool,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    light: u32,
+    eps: f64,
+    all: &mut Vec<Discontinuity>,
+    stats: &mut VisibilityStats,
+) {
+    let outline = Outline::new(e, regular);
+    let n = outline.at.len();
+    // Per occluder, its edges bucketed by extremal corner: edge ids, corner k's from
+    // starts[k] to starts[k + 1].
+    let buckets: Vec<(Vec<u32>, Vec<usize>)> = occluders
+        .iter()
+        .map(|&i| {
+            let mesh = &faces.prepared.instances[i];
+            let mut pairs: Vec<(u32, u32)> = (0..mesh.topology.edges.len())
+                .into_par_iter()
+                .fold(Vec::new, |mut pairs, edge| {
+                    let [a, b] = mesh.topology.edges[edge]
+                        .v
+                        .map(|v| mesh.weld.positions[v as usize]);
+                    let Some(d) = (b - a).try_normalize() else {
+                        return pairs;
+                    };
+                    if !casts(a, b) {
+                        return pairs;
+                    }
+                    let mut corners = Vec::new();
+                    outline.extremal(a, d, &mut corners);
+                    pairs.extend(corners.into_iter().map(|k| (k, edge as u32)));
+                    pairs
+                })
+                .reduce(Vec::new, |mut x, y| {
+                    x.extend(y);
+                    x
+                });
+            pairs.par_sort_unstable();
+            let mut starts = vec![0; n + 1];
+            for &(k, _) in &pairs {
+                starts[k as usize + 1] += 1;
+            }
+            for k in 0..n {
+                starts[k + 1] += starts[k];
+            }
+            (pairs.into_iter().map(|(_, edge)| edge).collect(), starts)
+        })
+        .collect();
+    let per_corner: Vec<(Vec<Discontinuity>, VisibilityStats)> = (0..n)
+        .into_par_iter()
+        .map(|k| {
+            let lists: Vec<&[u32]> = buckets
+                .iter()
+                .map(|(edges, starts)| &edges[starts[k]..starts[k + 1]])
+                .collect();
+            let (mut out, mut st) = (Vec::new(), VisibilityStats::default());
+            if lists.iter().any(|l| !l.is_empty()) {
+                st.emitter_corners += 1;
+                family_boundaries(
+                    faces,
+                    occluders,
+                    &outline.family(k),
+                    casts,
+                    Some(&lists),
+                    light,
+                    eps,
+                    &mut out,
+                    &mut st,
+                    None,
+                );
+            }
+            (out, st)
+        })
+        .collect();
+    for (out, st) in per_corner {
+        all.extend(out);
+        *stats += st;
+    }
 }
 
 /// The VE events of emitter edge `edge`: for every occluder vertex beyond the emitter's
@@ -1086,7 +1371,7 @@ mod tests {
     }
 
     #[test]
-    fn no_events_behind_the_emitter_or_from_smooth_emitters() {
+    fn no_events_behind_the_emitter() {
         let below = light(
             LightKind::Rect {
                 width: 0.4,
@@ -1097,10 +1382,235 @@ mod tests {
         let (discs, stats) = events(&[below]);
         assert_eq!(stats.emitter_corners, 4);
         assert!(discs.is_empty(), "{discs:?}");
-        let disk = light(LightKind::Disk { diameter: 0.4 }, DVec3::new(0.0, 2.0, 0.0));
+        // A disk (an outline emitter) below the plate.
+        let disk = light(LightKind::Disk { diameter: 0.4 }, DVec3::new(0.0, 0.5, 0.0));
         let (discs, stats) = events(&[disk]);
-        assert_eq!(stats.emitter_corners, 0);
+        assert_eq!((stats.emitter_corners, stats.edges_tested), (0, 0));
         assert!(discs.is_empty());
+    }
+
+    /// The EV events (`corners`) of `light` over a 1 × 1 plate at height ½ above the 4 × 4
+    /// ground at y = 0 (the only receiver), and the light's outline.
+    fn plate_outline_events(light: &Light) -> (Vec<Discontinuity>, VisibilityStats) {
+        let p = prepared_exact(&[square(2.0, 0.0), square(0.5, 0.5)]);
+        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        area_boundaries(
+            &faces,
+            &[1],
+            std::slice::from_ref(light),
+            AreaEvents::Corners,
+            EPS,
+        )
+    }
+
+    /// Checks the segments against the closed-form outlines of a smooth emitter over the
+    /// plate of [`plate_outline_events`], all on the ground: seen from the plate's edge at
+    /// z = ½ the supporting planes land on the lines z = ½ + `reach`·(±1) (x in
+    /// [−½, ½]; likewise the other edges), and seen from its corners the emitter's
+    /// outline lands on circles of radius `reach` around `centre`(corner). Every segment
+    /// lies within ε of those, and each of the eight lines is covered whole but for `slack`
+    /// at its ends (where the polygon's extremal corner is off the circle's tangent point
+    /// sideways, the swath ends short of the edge's end).
+    fn assert_on_outline(
+        segs: &[Discontinuity],
+        reach: f64,
+        centre: impl Fn(DVec3) -> DVec3,
+        half: f64,
+        slack: f64,
+    ) {
+        assert!(!segs.is_empty());
+        let corners = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
+            .map(|(x, z)| centre(DVec3::new(x, 0.5, z)));
+        // The lines: (axis along which it runs, its other coordinate).
+        let mut lines = Vec::new();
+        for axis in [0, 1] {
+            for side in [-1.0, 1.0] {
+                for r in [-reach, reach] {
+                    lines.push((axis, side * half + r));
+                }
+            }
+        }
+        let coord = |p: DVec3, axis: usize| if axis == 0 { p.x } else { p.z };
+        let mut covered: Vec<Vec<(f64, f64)>> = vec![Vec::new(); lines.len()];
+        for d in segs {
+            assert_eq!(d.receiver.instance, 0);
+            let (a, b) = (d.a.position(), d.b.position());
+            for p in [a, b, (a + b) * 0.5] {
+                assert!(p.y.abs() < 1e-12, "{p}");
+                let to_line = lines
+                    .iter()
+                    .map(|&(axis, c)| {
+                        let along = coord(p, axis);
+                        let off = (coord(p, 1 - axis) - c).abs();
+                        off.max((along.abs() - half).max(0.0))
+                    })
+                    .fold(f64::MAX, f64::min);
+                let to_circle = corners
+                    .iter()
+                    .map(|c| ((p - *c).length() - reach).abs())
+                    .fold(f64::MAX, f64::min);
+                assert!(
+                    to_line.min(to_circle) <= EPS,
+                    "{p} is {to_line} from the lines, {to_circle} from the circles"
+                );
+            }
+            for (l, &(axis, c)) in lines.iter().enumerate() {
+                if (coord(a, 1 - axis) - c).abs() <= EPS && (coord(b, 1 - axis) - c).abs() <= EPS {
+                    let (s, t) = (coord(a, axis), coord(b, axis));
+                    covered[l].push((s.min(t), s.max(t)));
+                }
+            }
+        }
+        for (l, mut spans) in covered.into_iter().enumerate() {
+            spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let mut reach_to = -half + slack;
+            for (s, t) in spans {
+                if s <= reach_to {
+                    reach_to = reach_to.max(t);
+                }
+            }
+            assert!(
+                reach_to >= half - slack,
+                "line {:?}: covered to {reach_to}",
+                lines[l]
+            );
+        }
+    }
+
+    #[test]
+    fn disk_events_are_the_penumbra_and_umbra_outlines() {
+        // A disk of radius 0.2 at height 2 over the plate at height ½: from a point c of the
+        // disk, the plate's point v lands at (4v − c)/3, so the supporting planes through
+        // the edges land r/3 out and in of the edges' shadow 4v/3, and the disk seen from a
+        // plate corner lands on a circle of radius r/3.
+        let disk = light(LightKind::Disk { diameter: 0.4 }, DVec3::new(0.0, 2.0, 0.0));
+        let n = Emitter::of(&disk, EPS).unwrap().polygon.len();
+        assert!(n > MAX_EVENT_CORNERS, "{n}");
+        let (segs, st) = plate_outline_events(&disk);
+        // The 100-gon has corners on the axes: the lines are covered to their ends.
+        let centre = |v: DVec3| DVec3::new(v.x, 0.0, v.z) * (4.0 / 3.0);
+        assert_on_outline(&segs, 0.2 / 3.0, centre, 2.0 / 3.0, 1e-9);
+        // Only the extremal corners traced: two per edge, four for the diagonal (parallel to
+        // two of the 100-gon's edges), the 4 × 2 outline corners and no other.
+        assert_eq!(st.edges_tested, 4 * 2 + 4, "{st:?}");
+        assert_eq!(st.emitter_corners, 8, "{st:?}");
+        assert_eq!((st.ve_wedges, st.eee_candidates), (0, 0));
+    }
+
+    #[test]
+    fn soft_sun_events_are_the_outlines_of_its_disk_of_directions() {
+        // A 5° sun straight down over the plate at height ½: the supporting planes through
+        // the edges are tilted by the half-angle α, landing ½ tan α out and in, and its
+        // cone from a plate corner lands on a circle of that radius beneath it.
+        let alpha = 2.5f64.to_radians();
+        let sun = Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: 2.0 * alpha,
+            },
+            ..light(LightKind::Directional, DVec3::ZERO)
+        };
+        let e = Emitter::of(&sun, EPS).unwrap();
+        assert!(e.distant && e.polygon.len() > MAX_EVENT_CORNERS);
+        let (segs, st) = plate_outline_events(&sun);
+        // Its extremal corners are up to half a side off the tangent points sideways.
+        let reach = 0.5 * alpha.tan();
+        let slack = reach * (std::f64::consts::PI / e.polygon.len() as f64).sin();
+        assert_on_outline(&segs, reach, |v| DVec3::new(v.x, 0.0, v.z), 0.5, slack);
+        assert!(
+            st.edges_tested <= 5 * 4 && st.emitter_corners <= 10,
+            "{st:?}"
+        );
+    }
+
+    /// The corners whose plane through the line a + s d has every other corner on one side
+    /// (within [`TIE_SINE`]), by comparing every pair.
+    fn extremal_by_brute_force(outline: &Outline, a: DVec3, d: DVec3) -> Vec<u32> {
+        let w = |k: usize| {
+            if outline.distant {
+                outline.at[k]
+            } else {
+                outline.at[k] - a
+            }
+        };
+        let n = outline.at.len();
+        (0..n as u32)
+            .filter(|&k| {
+                let m = d.cross(w(k as usize));
+                let s: Vec<(f64, f64)> = (0..n)
+                    .map(|j| (m.dot(w(j)), TIE_SINE * m.length() * d.cross(w(j)).length()))
+                    .collect();
+                m.length() > 0.0
+                    && (s.iter().all(|&(v, t)| v <= t) || s.iter().all(|&(v, t)| v >= -t))
+                    // Not a plane through the whole emitter.
+                    && s.iter().any(|&(v, t)| v.abs() > t)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn outline_corners_are_exactly_the_extremal_ones() {
+        let disk = Light {
+            direction: DVec3::new(0.3, -1.0, 0.2).normalize(),
+            ..light(
+                LightKind::Disk { diameter: 0.5 },
+                DVec3::new(0.1, 2.0, -0.2),
+            )
+        };
+        let sun = Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: 10f64.to_radians(),
+            },
+            direction: DVec3::new(0.3, -1.0, 0.2).normalize(),
+            ..light(LightKind::Directional, DVec3::ZERO)
+        };
+        // A merged emissive polygon of 12 corners, not convex (compared corner by corner).
+        let star = Light {
+            kind: LightKind::Polygon,
+            polygon: (0..12)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / 12.0;
+                    let r = if k % 2 == 0 { 0.5 } else { 0.3 };
+                    DVec3::new(r * t.cos(), 2.0, -r * t.sin())
+                })
+                .collect(),
+            ..light(LightKind::Polygon, DVec3::new(0.0, 2.0, 0.0))
+        };
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for (l, regular) in [(&disk, true), (&sun, true), (&star, false)] {
+            let e = Emitter::of(l, EPS).unwrap();
+            let outline = Outline::new(&e, regular);
+            let n = outline.at.len();
+            let mut lines: Vec<(DVec3, DVec3)> = (0..400)
+                .map(|_| {
+                    let a = DVec3::new(rand(), rand() + 1.0, rand());
+                    let d = DVec3::new(rand(), rand(), rand()).normalize();
+                    (a, d)
+                })
+                .collect();
+            // Parallel to the emitter's plane, and to one of its edges (a tie).
+            let p = DVec3::new(0.3, 0.7, 0.1);
+            lines.push((p, e.ex));
+            lines.push((p, (outline.at[1] - outline.at[0]).normalize()));
+            let (mut pierced, mut tied) = (0, 0);
+            for (a, d) in lines {
+                let mut got = Vec::new();
+                outline.extremal(a, d, &mut got);
+                let want = extremal_by_brute_force(&outline, a, d);
+                assert_eq!(got, want, "{a} {d} (n = {n})");
+                pierced += usize::from(want.is_empty());
+                tied += usize::from(want.len() > 2);
+            }
+            assert!(pierced > 0 && pierced < 400, "{pierced}");
+            if regular {
+                assert!(tied > 0);
+            }
+        }
     }
 
     /// The VE wedges of the unit square emitter at height 2 (corners (±½, 2, ±½)), each

@@ -415,7 +415,7 @@ pub fn hard_boundaries(
         };
         let in_cone = |a: DVec3, b: DVec3| in_light_cone(light, a, b);
         family_boundaries(
-            faces, occluders, &family, &in_cone, l as u32, eps, &mut all, &mut stats, None,
+            faces, occluders, &family, &in_cone, None, l as u32, eps, &mut all, &mut stats, None,
         );
     }
     (all, stats)
@@ -424,7 +424,9 @@ pub fn hard_boundaries(
 /// The boundaries of the lines of `family` (a hard light, or one corner of an area
 /// light's emitter: [`area`]) on every receiver face, tagged `light`, appended in a
 /// deterministic order (occluder instance, edge). Occluder edges for which `casts(a, b)`
-/// is false are skipped (outside a spot's cone, behind an emitter). With `esls`, the
+/// is false are skipped (outside a spot's cone, behind an emitter). With `only`, just the
+/// edges it lists (sorted ids, one list per entry of `occluders`) are tested (a smooth
+/// emitter's corner traces only the edges it is extremal for). With `esls`, the
 /// natives of the valid VEE lines of the swaths are appended to it (in no particular order).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn family_boundaries(
@@ -432,6 +434,7 @@ pub(crate) fn family_boundaries(
     occluders: &[usize],
     family: &LineFamily,
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    only: Option<&[&[u32]]>,
     light: u32,
     eps: f64,
     all: &mut Vec<Discontinuity>,
@@ -439,9 +442,10 @@ pub(crate) fn family_boundaries(
     mut esls: Option<&mut Vec<[fatray::Element; 2]>>,
 ) {
     let want_esls = esls.is_some();
-    for &i in occluders {
+    for (o, &i) in occluders.iter().enumerate() {
         let mesh = &faces.prepared.instances[i];
         let topo = &mesh.topology;
+        let listed = only.map(|lists| lists[o]);
         let global_of = |f: u32| -> Option<u32> {
             let key = FaceRef {
                 instance: i as u32,
@@ -452,9 +456,10 @@ pub(crate) fn family_boundaries(
         // Folded per worker range and concatenated in edge order (integer counters only,
         // so the result does not depend on the split): a result per edge held until the
         // end was the bake's memory peak (224 bytes × every edge of the scene).
-        let (found, found_stats, found_esls) = (0..topo.edges.len())
+        let (found, found_stats, found_esls) = (0..listed.map_or(topo.edges.len(), <[u32]>::len))
             .into_par_iter()
-            .fold(no_boundaries, |(mut out, mut st, mut vee), e| {
+            .fold(no_boundaries, |(mut out, mut st, mut vee), k| {
+                let e = listed.map_or(k, |l| l[k] as usize);
                 let edge = &topo.edges[e];
                 let (a, b) = (
                     mesh.weld.positions[edge.v[0] as usize],
