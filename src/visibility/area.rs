@@ -1493,6 +1493,8 @@ mod tests {
         // Only the extremal corners traced: two per edge, four for the diagonal (parallel to
         // two of the 100-gon's edges), the 4 × 2 outline corners and no other.
         assert_eq!(st.edges_tested, 4 * 2 + 4, "{st:?}");
+        let e = Emitter::of(&disk, EPS).unwrap();
+        assert_eq!(st.edges_tested, plate_extremal_pairs(&e));
         assert_eq!(st.emitter_corners, 8, "{st:?}");
         assert_eq!((st.ve_wedges, st.eee_candidates), (0, 0));
     }
@@ -1516,10 +1518,25 @@ mod tests {
         let reach = 0.5 * alpha.tan();
         let slack = reach * (std::f64::consts::PI / e.polygon.len() as f64).sin();
         assert_on_outline(&segs, reach, |v| DVec3::new(v.x, 0.0, v.z), 0.5, slack);
-        assert!(
-            st.edges_tested <= 5 * 4 && st.emitter_corners <= 10,
-            "{st:?}"
-        );
+        // Each of the plate's 5 edges tested from its extremal corners alone.
+        assert_eq!(st.edges_tested, plate_extremal_pairs(&e), "{st:?}");
+        assert!(st.edges_tested <= 5 * 4, "{st:?}");
+    }
+
+    /// The (edge, extremal corner) pairs of the plate of [`plate_outline_events`] under
+    /// emitter `e`, by brute force.
+    fn plate_extremal_pairs(e: &Emitter) -> u64 {
+        let p = prepared_exact(&[square(0.5, 0.5)]);
+        let mesh = &p.instances[0];
+        let outline = Outline::new(e, true);
+        mesh.topology
+            .edges
+            .iter()
+            .map(|edge| {
+                let [a, b] = edge.v.map(|v| mesh.weld.positions[v as usize]);
+                extremal_by_brute_force(&outline, a, (b - a).normalize()).len() as u64
+            })
+            .sum()
     }
 
     /// The corners whose plane through the line a + s d has every other corner on one side

@@ -305,6 +305,73 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     );
     assert_eq!(no, ni);
 
+    // A disk (the fixture's light made an EXT_lights_area disk, a 100-odd-gon) and a 2° soft
+    // sun over the fixture's box: their penumbra and umbra outlines alone (each box edge
+    // traced from its two extremal corners, no VE wedges), valid, crack-free, deterministic
+    // and accurate.
+    let (mut j, bin) = crate::bad_input::split_glb(&std::fs::read(&path).unwrap());
+    j["extensions"]["EXT_lights_area"]["lights"][0] =
+        serde_json::json!({"name": "Disk", "type": "disk", "intensity": 10.0, "size": 0.5});
+    let disk = dir.path().join("disk_light.glb");
+    std::fs::write(&disk, crate::bad_input::pack_glb(&j, &bin)).unwrap();
+    let sun = [
+        "--no-scene-lights",
+        "--sun",
+        "0.3,-1,0.2",
+        "--sun-angle",
+        "2",
+    ];
+    for (name, input, flags) in [("disk", &disk, &[][..]), ("sun", &path, &sun[..])] {
+        let (o2, o1) = (
+            dir.path().join(format!("{name}.glb")),
+            dir.path().join(format!("{name}_t1.glb")),
+        );
+        for (o, threads) in [(&o2, "2"), (&o1, "1")] {
+            let mut a = vec!["bake", s(input), "-o", s(o), "--area-events"];
+            a.extend(flags);
+            a.extend(["--tolerance", "0.04", "--threads", threads, "-q"]);
+            epsbake_ok(&a);
+        }
+        assert_valid(&[&o2]);
+        assert_eq!(
+            std::fs::read(&o2).unwrap(),
+            std::fs::read(&o1).unwrap(),
+            "the {name} output depends on the thread count"
+        );
+        let (bo, no, _) = open_edges(&o2);
+        assert!(
+            (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+            "{name}: boundary {bi} → {bo}"
+        );
+        assert_eq!(no, ni, "{name}");
+        let opts = BakeOptions {
+            area_events: epsbake::visibility::area::AreaEvents::All,
+            scene_lights: name == "disk",
+            suns: if name == "sun" {
+                vec![epsbake::geom::DVec3::new(0.3, -1.0, 0.2)]
+            } else {
+                Vec::new()
+            },
+            sun_angle_deg: if name == "sun" { 2.0 } else { 0.0 },
+            ..analytic(0.04)
+        };
+        let scene = epsbake::scene::load(input).expect("load");
+        let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+        let v = bake.analytic.expect("analytic stats").visibility;
+        // Twelve box edges, two extremal corners each (more on ties), of the many corners.
+        assert!(
+            v.emitter_corners > 0 && v.emitter_corners <= 48,
+            "{name}: {v:?}"
+        );
+        assert!(
+            v.discontinuity_segments > 0 && v.swaths > 0,
+            "{name}: {v:?}"
+        );
+        assert_eq!((v.emitter_edges, v.ve_wedges, v.eee_candidates), (0, 0, 0));
+        let (err, _) = mean_error(input, &opts, 3000, 1024);
+        assert!(err <= 0.04, "{name}: mean error {err}");
+    }
+
     // The Cornell box under its emissive ceiling has EEE swaths (edges of the two blocks and
     // the walls): the output with them is valid, crack-free, deterministic and accurate.
     let cornell = shared_scene("CornellBox-Original/CornellBox-Original.glb");
