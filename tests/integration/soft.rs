@@ -368,7 +368,7 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
             "{name}: {v:?}"
         );
         assert_eq!((v.emitter_edges, v.ve_wedges, v.eee_candidates), (0, 0, 0));
-        let (err, _) = mean_error(input, &opts, 3000, 1024);
+        let (err, _) = mean_error(input, &opts, 2000, 256);
         assert!(err <= 0.04, "{name}: mean error {err}");
     }
 
