@@ -62,29 +62,172 @@ fn collect_edge_splits(discs: &[Discontinuity], prepared: &Prepared, merge_tol: 
         let e = &mesh.topology.edges[*edge as usize];
         let len =
             (mesh.weld.positions[e.v[1] as usize] - mesh.weld.positions[e.v[0] as usize]).length();
-        let t_tol = if len > 0.0 { merge_tol / len } else { 1.0 };
-        ts.sort_by(f64::total_cmp);
-        let mut merged: Vec<f64> = Vec::with_capacity(ts.len());
-        for &t in ts.iter() {
-            // Splits within the merge tolerance of a corner or of each other are one point.
-            if t <= t_tol || t >= 1.0 - t_tol {
-                continue;
-            }
-            match merged.last() {
-                Some(&last) if t - last <= t_tol => {}
-                _ => merged.push(t),
-            }
-        }
-        *ts = merged;
+        merge_splits(ts, if len > 0.0 { merge_tol / len } else { 1.0 });
     }
     splits
+}
+
+/// Sorts an edge's split parameters and merges those within `t_tol` of a corner or of each
+/// other into one point.
+fn merge_splits(ts: &mut Vec<f64>, t_tol: f64) {
+    ts.sort_by(f64::total_cmp);
+    let mut merged: Vec<f64> = Vec::with_capacity(ts.len());
+    for &t in ts.iter() {
+        if t <= t_tol || t >= 1.0 - t_tol {
+            continue;
+        }
+        match merged.last() {
+            Some(&last) if t - last <= t_tol => {}
+            _ => merged.push(t),
+        }
+    }
+    *ts = merged;
+}
+
+/// Splits of the welded vertex pairs that only faces collapsed by the weld hold (so no
+/// welded edge, no boundary and no edge split reaches them): (instance, low id, high id) →
+/// canonical parameters (low → high), sorted, merged. Pairs with none are left out.
+type PairSplits = BTreeMap<(u32, u32, u32), Vec<f64>>;
+
+/// A face collapsed by the weld whose long sides are a welded pair (`lo`, `hi`) that no
+/// welded face holds: a facet under ε wide but several ε long, whose shadow visibility found
+/// nothing for (no welded edge to split, no area to land on). Each such pair is split once,
+/// where a hard light's value changes along it, so every face holding it splits its long
+/// edges at the same parameters (no T-junction) and [`refacet::ladder_face`] shades it band
+/// by band. The value is sampled along the median of each face holding the pair (its own
+/// input triangle, the surface shaded: around a tube thinner than ε, collapsed to one pair,
+/// the faces turned from the light are shadowed by those turned to it) every ε/2, each
+/// change bisected to `merge_tol`, and the pair takes the union: across a facet (under ε)
+/// and along it between samples ε-visibility resolves nothing, so a shadow missed lies
+/// within ε of a boundary (no far point). Changes within ε/2 of each other along the pair
+/// (one shadow edge crossing the faces around a tube a little apart) are one split, at
+/// their middle: each face's band edge then moves by at most ε/4, and the tube's faces are
+/// not all cut at every face's changes.
+fn collapsed_pair_splits(
+    scene: &Scene,
+    prepared: &Prepared,
+    receivers: &[usize],
+    lights: &[Light],
+    sampler: &Sampler,
+    eps: f64,
+    merge_tol: f64,
+) -> PairSplits {
+    let hard: Vec<usize> = (0..lights.len())
+        .filter(|&l| !lights[l].kind.is_area())
+        .collect();
+    // Per pair: its faces, and each one's corner where the weld joined two corners.
+    let mut pairs: BTreeMap<(u32, u32, u32), Vec<(usize, usize)>> = BTreeMap::new();
+    if !hard.is_empty() && eps > 0.0 {
+        for &i in receivers {
+            let mesh = &prepared.instances[i];
+            for &f in &mesh.topology.zero_area_faces {
+                let w = mesh.triangles[f as usize];
+                let Some(k) = collapsed_corner(w) else {
+                    continue;
+                };
+                let (lo, hi) = (w[k].min(w[(k + 2) % 3]), w[k].max(w[(k + 2) % 3]));
+                if mesh.topology.find_edge(lo, hi).is_none() {
+                    pairs
+                        .entry((i as u32, lo, hi))
+                        .or_default()
+                        .push((f as usize, k));
+                }
+            }
+        }
+    }
+    let pairs: Vec<_> = pairs.into_iter().collect();
+    let split: Vec<((u32, u32, u32), Vec<f64>)> = pairs
+        .into_par_iter()
+        .map(|((i, lo, hi), faces)| {
+            let instance = &scene.instances[i as usize];
+            let mesh = &prepared.instances[i as usize];
+            let pos = &mesh.weld.positions;
+            let len = (pos[hi as usize] - pos[lo as usize]).length();
+            let mut ts = Vec::new();
+            for (f, k) in faces {
+                let c = instance.triangles[f].map(|v| instance.positions[v as usize]);
+                let (normal, oriented) = receiving_side(instance, mesh, f);
+                // The median from the middle of the welded corners to the apex, from the
+                // pair's low end.
+                let (base, apex) = ((c[k] + c[(k + 1) % 3]) * 0.5, c[(k + 2) % 3]);
+                let (from, to) = if mesh.triangles[f][k] == lo {
+                    (base, apex)
+                } else {
+                    (apex, base)
+                };
+                for &l in &hard {
+                    let lit = |t: f64| {
+                        let point = ReceiverPoint {
+                            position: from.lerp(to, t),
+                            normal,
+                            oriented,
+                        };
+                        let (irr, away) = sampler.irradiance(&point, &lights[l], l as u64);
+                        irr.visibility(away) >= 0.5
+                    };
+                    changes_along(lit, from.distance(to), eps, merge_tol, &mut ts);
+                }
+            }
+            ts.sort_by(f64::total_cmp);
+            let mut clustered: Vec<f64> = Vec::new();
+            let span = if len > 0.0 { 0.5 * eps / len } else { 1.0 };
+            let mut rest = ts.as_slice();
+            while let Some(&first) = rest.first() {
+                let n = rest.iter().take_while(|&&t| t - first <= span).count();
+                clustered.push(0.5 * (first + rest[n - 1]));
+                rest = &rest[n..];
+            }
+            merge_splits(
+                &mut clustered,
+                if len > 0.0 { merge_tol / len } else { 1.0 },
+            );
+            ((i, lo, hi), clustered)
+        })
+        .collect();
+    split.into_iter().filter(|(_, ts)| !ts.is_empty()).collect()
+}
+
+/// Pushes onto `out` the parameters t ∈ (0, 1) where `lit(t)` changes along a segment `len`
+/// long: sampled every ε/2 (at most a million steps), each change bisected to `tol`.
+fn changes_along(lit: impl Fn(f64) -> bool, len: f64, eps: f64, tol: f64, out: &mut Vec<f64>) {
+    let steps = (len / (0.5 * eps)).ceil().clamp(1.0, 1e6) as usize;
+    let mut prev = lit(0.0);
+    for s in 1..=steps {
+        let (mut a, mut b) = ((s - 1) as f64 / steps as f64, s as f64 / steps as f64);
+        let now = lit(b);
+        if now != prev {
+            while (b - a) * len > tol {
+                let m = 0.5 * (a + b);
+                if lit(m) == prev {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            out.push(0.5 * (a + b));
+        }
+        prev = now;
+    }
+}
+
+/// The corner k of a face over welded ids whose corners k and k + 1 were welded together
+/// while the third was not (a facet narrower than ε).
+fn collapsed_corner(w: [u32; 3]) -> Option<usize> {
+    (0..3).find(|&k| w[k] == w[(k + 1) % 3] && w[k] != w[(k + 2) % 3])
+}
+
+/// Every canonical split a face's edges may take.
+struct Splits {
+    edges: EdgeSplits,
+    pairs: PairSplits,
 }
 
 /// Where an output vertex comes from, for sharing between faces of an instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum PointKey {
     Corner(u32),
-    /// Original vertex pair (low, high), welded edge, canonical split index.
+    /// Original vertex pair (low, high), welded edge (`NONE` for a collapsed pair: the
+    /// original pair names it), canonical split index.
     Edge(u32, u32, u32, u32),
     Interior(u32, u32),
 }
@@ -137,7 +280,7 @@ pub fn bake_analytic(
     let visibility_s = t0.elapsed().as_secs_f64();
     // Split points closer than this merge (well under ε, so features ε apart stay apart).
     let merge_tol = tolerance.eps * 0.01;
-    let splits = collect_edge_splits(&discs, prepared, merge_tol);
+    let edge_splits = collect_edge_splits(&discs, prepared, merge_tol);
     let mut by_face: BTreeMap<FaceRef, Vec<&Discontinuity>> = BTreeMap::new();
     for d in &discs {
         by_face.entry(d.receiver).or_default().push(d);
@@ -164,6 +307,18 @@ pub fn bake_analytic(
         Vec::new()
     };
     let soft = SoftShader::new(lights, &occluder_triangles, occluders, tolerance);
+    let splits = Splits {
+        edges: edge_splits,
+        pairs: collapsed_pair_splits(
+            scene,
+            prepared,
+            &plan.receivers,
+            lights,
+            &sampler,
+            tolerance.eps,
+            merge_tol,
+        ),
+    };
     let shaders = Shaders {
         sampler: &sampler,
         soft: &soft,
@@ -230,7 +385,7 @@ fn bake_instance(
     lights: &[Light],
     weights: &[f64],
     shaders: &Shaders,
-    splits: &EdgeSplits,
+    splits: &Splits,
     by_face: &BTreeMap<FaceRef, Vec<&Discontinuity>>,
     merge_tol: f64,
 ) -> (BakedPrimitive, RefacetStats, u64, u64, RefineStats) {
@@ -476,7 +631,7 @@ fn face_pieces(
     prepared: &Prepared,
     lights: &[Light],
     sampler: &Sampler,
-    splits: &EdgeSplits,
+    splits: &Splits,
     by_face: &BTreeMap<FaceRef, Vec<&Discontinuity>>,
     merge_tol: f64,
 ) -> FacePieces {
@@ -495,26 +650,35 @@ fn face_pieces(
 
     // The face's split points and segments, in its own frame.
     let mut edge_splits: [Vec<f64>; 3] = Default::default();
-    let mut split_ids: [Vec<(u32, u32)>; 3] = Default::default();
+    // Per edge split: its welded edge, canonical index and canonical parameter.
+    let mut split_ids: [Vec<(u32, u32, f64)>; 3] = Default::default();
     for k in 0..3 {
         let (a, b) = (welded[k], welded[(k + 1) % 3]);
+        if a == b {
+            continue;
+        }
         // A collapsed face (two corners welded together) has no edges in the topology, but
-        // its edge between distinct welded vertices is its neighbours' edge.
+        // its edge between distinct welded vertices is its neighbours' edge, or, if only
+        // collapsed faces hold that pair, the pair's own.
         let edge = match mesh.topology.face_edges[f][k] {
-            crate::mesh::NONE if a != b => mesh.topology.find_edge(a, b),
+            crate::mesh::NONE => mesh.topology.find_edge(a, b),
             e => Some(e),
         };
-        let Some(edge) = edge.filter(|&e| e != crate::mesh::NONE && a != b) else {
-            continue;
+        let found = match edge {
+            Some(e) => splits.edges.get(&(index as u32, e)).map(|ts| (e, ts)),
+            None => splits
+                .pairs
+                .get(&(index as u32, a.min(b), a.max(b)))
+                .map(|ts| (crate::mesh::NONE, ts)),
         };
-        if let Some(ts) = splits.get(&(index as u32, edge)) {
+        if let Some((edge, ts)) = found {
             let n = ts.len() as u32;
             if a < b {
                 edge_splits[k] = ts.clone();
-                split_ids[k] = (0..n).map(|j| (edge, j)).collect();
+                split_ids[k] = (0..n).map(|j| (edge, j, ts[j as usize])).collect();
             } else {
                 edge_splits[k] = ts.iter().rev().map(|t| 1.0 - t).collect();
-                split_ids[k] = (0..n).rev().map(|j| (edge, j)).collect();
+                split_ids[k] = (0..n).rev().map(|j| (edge, j, ts[j as usize])).collect();
             }
         }
     }
@@ -598,9 +762,9 @@ fn face_pieces(
         let corners = frame.map_or([glam::DVec2::ZERO; 3], |fr| fr.corners_2d(tri));
         // Two corners welded together (a facet narrower than ε): bands between its long
         // edges' matching splits, so that each is shaded on its own.
-        let collapsed =
-            (0..3).find(|&k| welded[k] == welded[(k + 1) % 3] && welded[k] != welded[(k + 2) % 3]);
-        pieces = Some(match collapsed {
+        // (A face whose three corners weld together has no such splits: it is under ε in
+        // both directions, so one value at its centroid is within ε-visibility's contract.)
+        pieces = Some(match collapsed_corner(welded) {
             Some(k) => refacet::ladder_face(corners, &edge_splits, k),
             None => refacet::fan_face(corners, &edge_splits),
         });
@@ -618,7 +782,7 @@ fn face_pieces(
                 for k in 0..3 {
                     let (lo, n) = (split_offset(k), edge_splits[k].len());
                     if p >= lo && p < lo + n {
-                        let (edge, j) = split_ids[k][p - lo];
+                        let (edge, j, _) = split_ids[k][p - lo];
                         let (a, b) = (orig[k], orig[(k + 1) % 3]);
                         return PointKey::Edge(a.min(b), a.max(b), edge, j);
                     }
@@ -631,8 +795,7 @@ fn face_pieces(
                 for k in 0..3 {
                     let (lo, n) = (split_offset(k), edge_splits[k].len());
                     if p >= lo && p < lo + n {
-                        let (edge, j) = split_ids[k][p - lo];
-                        let t = splits[&(index as u32, edge)][j as usize];
+                        let t = split_ids[k][p - lo].2;
                         let (a, b) = (k, (k + 1) % 3);
                         let (from, to) = if welded[a] < welded[b] {
                             (a, b)
