@@ -866,6 +866,147 @@ mod tests {
         }
     }
 
+    /// The baked value of the first light at `p` (scene coordinates) on instance `instance`,
+    /// interpolated in the output triangle whose plane and inside hold it.
+    fn value_at(scene: &Scene, bake: &crate::Bake, instance: usize, p: DVec3) -> f64 {
+        let b = bake
+            .primitives
+            .iter()
+            .find(|b| b.instance == instance)
+            .expect("the instance is baked");
+        let inst = &scene.instances[instance];
+        let (verts, tris) = b.geometry.mesh(&inst.triangles);
+        let p = p - scene.origin;
+        for t in tris {
+            let c =
+                t.map(|v| crate::reference::subdivide::eval(&inst.positions, &verts[v as usize]));
+            let n = (c[1] - c[0]).cross(c[2] - c[0]);
+            let area2 = n.length_squared();
+            let scale = (c[1] - c[0]).length() + (c[2] - c[0]).length();
+            if area2 <= 0.0 || (p - c[0]).dot(n).abs() > 1e-9 * scale * area2.sqrt() {
+                continue;
+            }
+            let w0 = (c[2] - c[1]).cross(p - c[1]).dot(n) / area2;
+            let w1 = (c[0] - c[2]).cross(p - c[2]).dot(n) / area2;
+            let w = [w0, w1, 1.0 - w0 - w1];
+            if w.iter().all(|x| *x >= -1e-9) {
+                let v = t.map(|v| b.visibility[v as usize * b.light_count] as f64);
+                return w[0] * v[0] + w[1] * v[1] + w[2] * v[2];
+            }
+        }
+        panic!("{p} is on no triangle of instance {instance}");
+    }
+
+    /// Welded boundary length of every refaceted primitive's output, and of its input, at
+    /// ε/100 (a crack or T-junction turns interior edges into boundary).
+    fn boundary_lengths(scene: &Scene, bake: &crate::Bake) -> Vec<(f64, f64)> {
+        let weld = bake.tolerance.eps * 0.01;
+        let open = |positions: &[DVec3], triangles: &[[u32; 3]]| -> f64 {
+            let m = prepare_instance(positions, triangles, weld);
+            (0..m.topology.edges.len() as u32)
+                .filter(|&e| m.topology.faces_of_edge(e).len() == 1)
+                .map(|e| {
+                    let [a, b] = m.topology.edges[e as usize].v;
+                    m.weld.positions[a as usize].distance(m.weld.positions[b as usize])
+                })
+                .sum()
+        };
+        bake.primitives
+            .iter()
+            .map(|b| {
+                let inst = &scene.instances[b.instance];
+                let (verts, tris) = b.geometry.mesh(&inst.triangles);
+                let out: Vec<DVec3> = verts
+                    .iter()
+                    .map(|r| crate::reference::subdivide::eval(&inst.positions, r))
+                    .collect();
+                (open(&inst.positions, &inst.triangles), open(&out, tris))
+            })
+            .collect()
+    }
+
+    /// A triangular tube 10 long along x, 0.1 across (a spider's leg), whose every ring the
+    /// weld at ε = 0.2 joins into one vertex, so each of its 6 faces collapses onto the one
+    /// welded pair (x = 0, x = 10) that no welded face holds; under a plate at y = 1 over
+    /// x ∈ [1, 2] and a sun straight down. No boundary or edge split reached the tube, and
+    /// each face took its centroid's value (lit, at x ≈ 3.3 or 6.7): the shadow was baked
+    /// lit. The pair is now split where the value changes along its faces. At 1e-3 of the
+    /// size too (ε alike).
+    #[test]
+    fn faces_collapsed_onto_a_pair_no_welded_face_holds_are_shaded_band_by_band() {
+        use crate::scene::testutil::{load_json, Bin};
+        for scale in [1.0, 1e-3f32] {
+            let mut bin = Bin::default();
+            let ring = [(0.05f32, 0.0f32), (-0.025, -0.0433), (-0.025, 0.0433)];
+            let mut tube: Vec<f32> = Vec::new();
+            for x in [0.0, 10.0f32] {
+                for (y, z) in ring {
+                    tube.extend([x, y, z].map(|c| c * scale));
+                }
+            }
+            // Vertex r at x = 0, r + 3 at x = 10; a quad per side of the ring.
+            let mut tube_idx: Vec<u16> = Vec::new();
+            for r in 0..3u16 {
+                let s = (r + 1) % 3;
+                tube_idx.extend([r, r + 3, s + 3, r, s + 3, s]);
+            }
+            let plate: Vec<f32> = [1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+                .map(|c: f32| c * scale)
+                .to_vec();
+            let plate_idx: Vec<u16> = vec![0, 2, 1, 0, 3, 2];
+            let mut prims = Vec::new();
+            for (pos, idx) in [(&tube, &tube_idx), (&plate, &plate_idx)] {
+                let p = bin.f32s(pos, "VEC3");
+                let i = bin.u16s(idx);
+                prims.push(
+                    serde_json::json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}),
+                );
+            }
+            let scene = load_json(&bin.gltf(serde_json::json!({
+                "scene": 0, "scenes": [{"nodes": [0, 1]}],
+                "nodes": [{"mesh": 0, "name": "Tube"}, {"mesh": 1, "name": "Plate"}],
+                "meshes": prims,
+            })))
+            .expect("scene");
+            let opts = crate::BakeOptions {
+                method: crate::Method::Analytic,
+                epsilon: crate::geom::EpsilonSpec::Absolute(0.2 * scale as f64),
+                suns: vec![DVec3::new(0.0, -1.0, 0.0)],
+                scene_lights: false,
+                ..Default::default()
+            };
+            let bake = crate::bake(&scene, &opts, &crate::NoProgress).expect("bake");
+            let tube_instance = scene
+                .instances
+                .iter()
+                .position(|i| i.node_name == "Tube")
+                .expect("tube");
+            let s = scale as f64;
+            // The middle of the tube's two upper sides (the third, below, is in the tube's
+            // own shadow).
+            let upper = [(0.0125, -0.02165), (0.0125, 0.02165)];
+            for (y, z) in upper {
+                for x in [1.2, 1.5, 1.8] {
+                    let v = value_at(&scene, &bake, tube_instance, DVec3::new(x, y, z) * s);
+                    assert!(v < 1e-6, "scale {scale}: shadowed at x = {x}, z = {z}: {v}");
+                }
+                for x in [0.5, 2.5, 5.0, 9.0] {
+                    let v = value_at(&scene, &bake, tube_instance, DVec3::new(x, y, z) * s);
+                    assert!(
+                        v > 1.0 - 1e-6,
+                        "scale {scale}: lit at x = {x}, z = {z}: {v}"
+                    );
+                }
+            }
+            for (input, output) in boundary_lengths(&scene, &bake) {
+                assert!(
+                    (output - input).abs() <= 1e-9 * input.max(1.0),
+                    "scale {scale}: boundary length {input} -> {output}"
+                );
+            }
+        }
+    }
+
     /// Three strips 10 long side by side on y = 0 (1, 0.1 and 1 wide; a weld at ε = 0.2
     /// collapses the middle one, as 2CylinderEngine's pipe facets at ε_rel 1e-3), under a
     /// plate at y = 1 over x ∈ [1, 2] and a sun straight down. The collapsed strip takes its
@@ -914,34 +1055,7 @@ mod tests {
             .iter()
             .position(|i| i.node_name == "Strip")
             .expect("strip");
-        let value_at = |p: DVec3| -> f64 {
-            let b = bake
-                .primitives
-                .iter()
-                .find(|b| b.instance == strip_instance)
-                .expect("the strip is baked");
-            let inst = &scene.instances[strip_instance];
-            let (verts, tris) = b.geometry.mesh(&inst.triangles);
-            let p = p - scene.origin;
-            for t in tris {
-                let c = t.map(|v| {
-                    crate::reference::subdivide::eval(&inst.positions, &verts[v as usize])
-                });
-                let n = (c[1] - c[0]).cross(c[2] - c[0]);
-                let area2 = n.length_squared();
-                if area2 <= 0.0 {
-                    continue;
-                }
-                let w0 = (c[2] - c[1]).cross(p - c[1]).dot(n) / area2;
-                let w1 = (c[0] - c[2]).cross(p - c[2]).dot(n) / area2;
-                let w = [w0, w1, 1.0 - w0 - w1];
-                if w.iter().all(|x| *x >= -1e-9) {
-                    let v = t.map(|v| b.visibility[v as usize * b.light_count] as f64);
-                    return w[0] * v[0] + w[1] * v[1] + w[2] * v[2];
-                }
-            }
-            panic!("{p} is on no triangle of the strip");
-        };
+        let value_at = |p: DVec3| value_at(&scene, &bake, strip_instance, p);
         for x in [1.2, 1.5, 1.8] {
             let (sliver, wide) = (
                 value_at(DVec3::new(x, 0.0, 1.05)),
