@@ -102,7 +102,11 @@ type PairSplits = BTreeMap<(u32, u32, u32), Vec<f64>>;
 /// within ε of a boundary (no far point). Changes within ε/2 of each other along the pair
 /// (one shadow edge crossing the faces around a tube a little apart) are one split, at
 /// their middle: each face's band edge then moves by at most ε/4, and the tube's faces are
-/// not all cut at every face's changes.
+/// not all cut at every face's changes. Faces at most [`SHORT_FACET`] ε long are not
+/// sampled (they still take the pair's splits): every point of one lies within 2ε of any
+/// change on it, so one value is within the contract (no far point), and a part under ε
+/// across, welded to two vertices (the dandelion's seeds at ε_rel 1e-2, 322 faces on one
+/// pair), is not cut into bands for nothing.
 fn collapsed_pair_splits(
     scene: &Scene,
     prepared: &Prepared,
@@ -146,6 +150,12 @@ fn collapsed_pair_splits(
             let mut ts = Vec::new();
             for (f, k) in faces {
                 let c = instance.triangles[f].map(|v| instance.positions[v as usize]);
+                let long = c[k]
+                    .distance(c[(k + 2) % 3])
+                    .max(c[(k + 1) % 3].distance(c[(k + 2) % 3]));
+                if long <= SHORT_FACET * eps {
+                    continue;
+                }
                 let (normal, oriented) = receiving_side(instance, mesh, f);
                 // The median from the middle of the welded corners to the apex, from the
                 // pair's low end.
@@ -186,6 +196,10 @@ fn collapsed_pair_splits(
         .collect();
     split.into_iter().filter(|(_, ts)| !ts.is_empty()).collect()
 }
+
+/// Longest edge, in ε, up to which a face collapsed onto a welded pair is not sampled for
+/// the pair's splits (see [`collapsed_pair_splits`]).
+const SHORT_FACET: f64 = 2.0;
 
 /// Pushes onto `out` the parameters t ∈ (0, 1) where `lit(t)` changes along a segment `len`
 /// long: sampled every ε/2 (at most a million steps), each change bisected to `tol`.
