@@ -556,7 +556,7 @@ fn real_scenes_are_exact_away_from_boundaries_at_eps_1e_3() {
 
 /// Issue 3: the misclassified area (points on the wrong side of ½, boundaries included)
 /// shrinks with ε: it is the band within about ε of the true boundaries where ε-visibility
-/// may merge or move them. Spider_binary_soup + ground, 20,000 points: 329 / 3 / 0 wrong
+/// may merge or move them. Spider_binary_soup + ground, 20,000 points: 297 / 3 / 0 wrong
 /// at ε_rel 1e-2 / 1e-3 / 1e-4, so each step is a factor of 10 or more, far beyond the
 /// points' noise; asserted: at least halved at each step, none at 1e-4 beyond 0.05%.
 #[test]
