@@ -995,6 +995,12 @@ mod tests {
                 .iter()
                 .position(|i| i.node_name == "Tube")
                 .expect("tube");
+            for (input, output) in boundary_lengths(&scene, &bake) {
+                assert!(
+                    (output - input).abs() <= 1e-9 * input.max(1.0),
+                    "scale {scale}: boundary length {input} -> {output}"
+                );
+            }
             let s = scale as f64;
             // The middle of the tube's two upper sides (the third, below, is in the tube's
             // own shadow).
@@ -1011,12 +1017,6 @@ mod tests {
                         "scale {scale}: lit at x = {x}, z = {z}: {v}"
                     );
                 }
-            }
-            for (input, output) in boundary_lengths(&scene, &bake) {
-                assert!(
-                    (output - input).abs() <= 1e-9 * input.max(1.0),
-                    "scale {scale}: boundary length {input} -> {output}"
-                );
             }
         }
     }
