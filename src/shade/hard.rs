@@ -90,8 +90,8 @@ fn merge_splits(ts: &mut Vec<f64>, t_tol: f64) {
 type PairSplits = BTreeMap<(u32, u32, u32), Vec<f64>>;
 
 /// A face collapsed by the weld whose long sides are a welded pair (`lo`, `hi`) that no
-/// welded face holds: a facet under ε wide but several ε long, whose shadow visibility found
-/// nothing for (no welded edge to split, no area to land on). Each such pair is split once,
+/// welded face holds: a facet under ε wide but several ε long, for which visibility finds
+/// nothing (no welded edge to split, no area to land on). Each such pair is split once,
 /// where a hard light's value changes along it, so every face holding it splits its long
 /// edges at the same parameters (no T-junction) and [`refacet::ladder_face`] shades it band
 /// by band. The value is sampled along the median of each face holding the pair (its own
