@@ -470,7 +470,17 @@ pub(crate) fn family_boundaries(
                     .filter_map(|&f| global_of(f))
                     .collect();
                 st.edges_tested += 1;
-                match classify_silhouette(a, b, &opposite, family, eps) {
+                // An edge within ε of the lines' direction over its length still casts its
+                // swath if it is a silhouette (narrower than ε across the lines: one piece,
+                // `swath::trace`); only one within the refacet merge tolerance (ε/100) of
+                // it lands as a point and makes none.
+                let role = match classify_silhouette(a, b, &opposite, family, eps) {
+                    EdgeRole::AlongLines => {
+                        classify_silhouette(a, b, &opposite, family, NARROW_SWATH * eps)
+                    }
+                    role => role,
+                };
+                match role {
                     EdgeRole::Generator => {
                         st.silhouette_edges += 1;
                         let mut pieces = Vec::new();
@@ -521,6 +531,10 @@ pub(crate) fn family_boundaries(
         }
     }
 }
+
+/// Edges narrower than this fraction of ε across the lines make no swath ([`family_boundaries`]):
+/// the refacet merge tolerance, under which their swath would land as a point.
+const NARROW_SWATH: f64 = 0.01;
 
 type Found = (
     Vec<Discontinuity>,

@@ -599,7 +599,15 @@ fn trace(
             stats.esl_cuts_dropped += 1;
         }
     }
-    if let Some(last) = lines.last_mut() {
+    // A swath narrower than ε across its lines (an edge within ε of the lines' direction over
+    // its length) is one cluster, its end lines one ESL by the topological criterion. Its
+    // lines still bound the shadow of that edge alone, a boundary no neighbouring swath casts
+    // (a curved rim of such edges casts its whole shadow outline so), and on a receiver
+    // slanted to the lines it lands several ε long: it is one piece between its end lines.
+    let narrow = s_tol >= 1.0 && matches!(gen.lines, SwathLines::Light(_));
+    if narrow {
+        lines.push((1.0, 0));
+    } else if let Some(last) = lines.last_mut() {
         last.0 = 1.0;
     }
 
@@ -633,7 +641,7 @@ fn trace(
     let mut latest: Vec<(FaceRef, usize)> = Vec::new();
     for pair in lines.windows(2) {
         let (s0, s1) = (pair[0].0, pair[1].0);
-        if s1 - s0 <= s_tol {
+        if s1 - s0 <= s_tol && !narrow {
             continue;
         }
         let sm = 0.5 * (s0 + s1);
@@ -723,7 +731,12 @@ fn trace(
                     // within s_tol) an endpoint of the segment within s_tol is used exactly;
                     // at a landing cut (another receiver's end) only one within `cut_tol`.
                     let end = |s: f64| -> Option<TracePoint> {
-                        let snap = if s == s0 || s == s1 { s_tol } else { cut_tol };
+                        // A narrow swath's ends are its edge's end lines, not merged ESLs.
+                        let snap = if (s == s0 || s == s1) && !narrow {
+                            s_tol
+                        } else {
+                            cut_tol
+                        };
                         // Of two ends (a segment shorter than the tolerance), the nearer,
                         // whatever the face's corner order made first (ties: the
                         // lexicographically smaller point).
