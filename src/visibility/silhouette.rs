@@ -14,8 +14,10 @@ pub enum EdgeRole {
     Generator,
     /// Faces on both sides: lines through it enter the surface.
     Blocker,
-    /// The edge is parallel to the lines (within ε over its length): it makes no swath of
-    /// its own; its endpoints' events come from the neighbouring edges.
+    /// The edge is parallel to the lines (within the given ε over its length): its
+    /// endpoints' events come from the neighbouring edges. (The swaths are enumerated with
+    /// a hundredth of ε, `super::family_boundaries`: a silhouette rim of such edges has no
+    /// neighbour to cast its shadow.)
     AlongLines,
 }
 

@@ -542,9 +542,21 @@ fn trace(
             edge_point(s)
         }
     };
+    // A swath narrower than ε across its lines (an edge within ε of the lines' direction over
+    // its length) is one cluster, its end lines one ESL by the topological criterion. Its
+    // lines still bound the shadow of that edge alone, a boundary no neighbouring swath casts
+    // (a curved rim of such edges casts its whole shadow outline so), and on a receiver
+    // slanted to the lines it lands several ε long: it is one piece between its end lines,
+    // decided by its midline (its one cluster always bounds it, so it is not cast).
+    let narrow = s_tol >= 1.0 && matches!(gen.lines, SwathLines::Light(_));
     let n_clusters = clusters.len();
     let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, events)
-    for (ci, cluster) in clusters.iter().enumerate() {
+    let cast = if narrow {
+        &clusters[..0]
+    } else {
+        &clusters[..]
+    };
+    for (ci, cluster) in cast.iter().enumerate() {
         let mut kept: Vec<fatray::Cast> = Vec::new();
         let mut unconditional = false;
         for ev in cluster {
@@ -599,14 +611,8 @@ fn trace(
             stats.esl_cuts_dropped += 1;
         }
     }
-    // A swath narrower than ε across its lines (an edge within ε of the lines' direction over
-    // its length) is one cluster, its end lines one ESL by the topological criterion. Its
-    // lines still bound the shadow of that edge alone, a boundary no neighbouring swath casts
-    // (a curved rim of such edges casts its whole shadow outline so), and on a receiver
-    // slanted to the lines it lands several ε long: it is one piece between its end lines.
-    let narrow = s_tol >= 1.0 && matches!(gen.lines, SwathLines::Light(_));
     if narrow {
-        lines.push((1.0, 0));
+        lines = vec![(0.0, events.len()), (1.0, 0)];
     } else if let Some(last) = lines.last_mut() {
         last.0 = 1.0;
     }
