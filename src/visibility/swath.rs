@@ -645,6 +645,7 @@ fn trace(
     // between them is an ESL for other faces; on this one it would only be a vertex in the
     // middle of a straight boundary (two more output triangles each).
     let mut latest: Vec<(FaceRef, usize)> = Vec::new();
+    let (first_piece, counted) = (out.len(), (stats.swaths, stats.collinear_pieces_merged));
     for pair in lines.windows(2) {
         let (s0, s1) = (pair[0].0, pair[1].0);
         if s1 - s0 <= s_tol && !narrow {
@@ -790,6 +791,20 @@ fn trace(
         }
         if !landed {
             stats.swaths_unlanded += 1;
+        }
+    }
+    // A narrow swath landing shorter than ε in all is a shadow feature under ε on its
+    // receivers too (an edge shorter than ε, a part smaller than ε): merged away, as
+    // ε-visibility merges small features. Only a receiver slanted to the lines (or a
+    // chain of such edges along the light) draws it out to a boundary worth drawing.
+    if narrow {
+        let landed: f64 = out[first_piece..]
+            .iter()
+            .map(|p| (p.b.position() - p.a.position()).length())
+            .sum();
+        if landed < eps {
+            (stats.swaths, stats.collinear_pieces_merged) = counted;
+            out.truncate(first_piece);
         }
     }
 }
