@@ -1731,38 +1731,25 @@ mod tests {
         assert_eq!(pieces.len(), 1, "{stats:?}");
     }
 
-    /// 2CylinderEngine at ε_rel 1e-3 in four faces: a plate's rim runs nearly along the
-    /// light (a sun at 16° to the plate's plane), so each of its edges is narrower than ε
-    /// across the lines, and the receiver behind it is parallel to the plate, so the rim's
-    /// shadow is as long as the rim. An open sheet in x = 0 (a fan from C) whose rim, three
-    /// edges 3ε long along y at z = 0, is 0.84ε across the light each and 2.5ε in all; the
-    /// receiver is the plane x = 5ε. The rim's shadow on it, 9ε long from R0's shadow to
-    /// R3's, must be a boundary: it bounds the sheet's shadow there, and no other swath
-    /// casts it (the engine's receiver face took one value over a lit part 4ε wide).
-    #[test]
-    fn a_rim_of_edges_narrower_than_eps_across_the_light_casts_its_shadow() {
+    /// A sun at 16° to the plane x = 0 and an open sheet in it (a fan from C) whose rim,
+    /// three edges 3ε long along y at z = 0, is 0.84ε across the light each and 2.5ε in
+    /// all: the rim and its boundaries on `receiver` (one quad, instance 1).
+    fn narrow_rim_over(receiver: [DVec3; 4]) -> (Vec<DVec3>, Vec<super::super::Discontinuity>) {
         let v = DVec3::new;
-        let dir = v(0.28, -0.96, 0.0);
         let rim: Vec<DVec3> = (0..4)
             .map(|k| v(0., 1.0 + 3.0 * EPS * k as f64, 0.))
             .collect();
         let mut sheet = rim.clone();
         sheet.push(v(0., 1.045, 0.2));
         let fan = (0..3).map(|k| [4, k, k + 1]).collect();
-        let x = 5.0 * EPS;
-        let receiver = vec![
-            v(x, 0.5, -0.3),
-            v(x, 1.5, -0.3),
-            v(x, 1.5, 0.5),
-            v(x, 0.5, 0.5),
-        ];
-        let prepared = prepared_exact(&[(sheet, fan), (receiver, vec![[0, 1, 2], [0, 2, 3]])]);
+        let quad = (receiver.to_vec(), vec![[0, 1, 2], [0, 2, 3]]);
+        let prepared = prepared_exact(&[(sheet, fan), quad]);
         let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
         let (mut all, mut stats) = (Vec::new(), VisibilityStats::default());
         super::super::family_boundaries(
             &faces,
             &[0],
-            &LineFamily::Parallel { dir },
+            &LineFamily::Parallel { dir: RIM_SUN },
             &|_, _| true,
             0,
             EPS,
@@ -1770,22 +1757,65 @@ mod tests {
             &mut stats,
             None,
         );
-        let shadow = |p: DVec3| p + dir * ((x - p.x) / dir.x);
-        let (lo, hi) = (shadow(rim[0]).y, shadow(rim[3]).y);
+        (rim, all)
+    }
+
+    const RIM_SUN: DVec3 = DVec3::new(0.28, -0.96, 0.0);
+
+    /// The length of the boundaries with both ends on the rim's swath plane z = 0.
+    fn along_the_rim(all: &[super::super::Discontinuity], check: impl Fn(DVec3)) -> f64 {
         let mut covered = 0.0;
-        for d in &all {
+        for d in all {
             let (a, b) = (d.a.position(), d.b.position());
             if [a, b].iter().all(|p| p.z.abs() < 1e-12) {
-                for p in [a, b] {
-                    assert!((p.x - x).abs() < 1e-12, "{p}");
-                    assert!(p.y >= lo - 1e-12 && p.y <= hi + 1e-12, "{p}");
-                }
+                check(a);
+                check(b);
                 covered += (b - a).length();
             }
         }
-        assert!(
-            (covered - 9.0 * EPS).abs() < 1e-12,
-            "covered {covered}: {stats:?}"
-        );
+        covered
+    }
+
+    /// 2CylinderEngine at ε_rel 1e-3 in four faces: a plate's rim runs nearly along the
+    /// light, so each of its edges is narrower than ε across the lines, and the receiver
+    /// behind it is parallel to the plate, so the rim's shadow is as long as the rim. Here
+    /// the receiver is the plane x = 5ε: the rim's shadow on it, 9ε long from R0's shadow to
+    /// R3's, must be a boundary: it bounds the sheet's shadow there, and no other swath
+    /// casts it (the engine's receiver face took one value over a lit part 4ε wide).
+    #[test]
+    fn a_rim_of_edges_narrower_than_eps_across_the_light_casts_its_shadow() {
+        let v = DVec3::new;
+        let x = 5.0 * EPS;
+        let (rim, all) = narrow_rim_over([
+            v(x, 0.5, -0.3),
+            v(x, 1.5, -0.3),
+            v(x, 1.5, 0.5),
+            v(x, 0.5, 0.5),
+        ]);
+        let shadow = |p: DVec3| p + RIM_SUN * ((x - p.x) / RIM_SUN.x);
+        let (lo, hi) = (shadow(rim[0]).y, shadow(rim[3]).y);
+        let covered = along_the_rim(&all, |p| {
+            assert!((p.x - x).abs() < 1e-12, "{p}");
+            assert!(p.y >= lo - 1e-12 && p.y <= hi + 1e-12, "{p}");
+        });
+        assert!((covered - 9.0 * EPS).abs() < 1e-12, "covered {covered}");
+    }
+
+    /// The same rim over a receiver facing the light: each rim edge's shadow there is 0.84ε
+    /// long, a feature under ε on the receiver too, merged away (the sheet's other edges
+    /// still cast their boundaries).
+    #[test]
+    fn a_narrow_swath_landing_shorter_than_eps_is_merged_away() {
+        let v = DVec3::new;
+        let (q, u, w) = (v(0.056, 0.808, 0.), v(0.96, 0.28, 0.), v(0., 0., 1.));
+        let (rim, all) = narrow_rim_over([
+            q - u * 0.5 - w * 0.5,
+            q + u * 0.5 - w * 0.5,
+            q + u * 0.5 + w * 0.5,
+            q - u * 0.5 + w * 0.5,
+        ]);
+        assert_eq!(rim.len(), 4);
+        assert_eq!(along_the_rim(&all, |_| {}), 0.0);
+        assert!(!all.is_empty(), "the sheet's other edges land");
     }
 }
