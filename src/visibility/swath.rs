@@ -542,9 +542,21 @@ fn trace(
             edge_point(s)
         }
     };
+    // A swath narrower than ε across its lines (an edge within ε of the lines' direction over
+    // its length) is one cluster, its end lines one ESL by the topological criterion. Its
+    // lines still bound the shadow of that edge alone, a boundary no neighbouring swath casts
+    // (a curved rim of such edges casts its whole shadow outline so), and on a receiver
+    // slanted to the lines it lands several ε long: it is one piece between its end lines,
+    // decided by its midline (its one cluster always bounds it, so it is not cast).
+    let narrow = s_tol >= 1.0 && matches!(gen.lines, SwathLines::Light(_));
     let n_clusters = clusters.len();
     let mut lines: Vec<(f64, usize)> = Vec::new(); // (s, events)
-    for (ci, cluster) in clusters.iter().enumerate() {
+    let cast = if narrow {
+        &clusters[..0]
+    } else {
+        &clusters[..]
+    };
+    for (ci, cluster) in cast.iter().enumerate() {
         let mut kept: Vec<fatray::Cast> = Vec::new();
         let mut unconditional = false;
         for ev in cluster {
@@ -599,7 +611,9 @@ fn trace(
             stats.esl_cuts_dropped += 1;
         }
     }
-    if let Some(last) = lines.last_mut() {
+    if narrow {
+        lines = vec![(0.0, events.len()), (1.0, 0)];
+    } else if let Some(last) = lines.last_mut() {
         last.0 = 1.0;
     }
 
@@ -631,9 +645,10 @@ fn trace(
     // between them is an ESL for other faces; on this one it would only be a vertex in the
     // middle of a straight boundary (two more output triangles each).
     let mut latest: Vec<(FaceRef, usize)> = Vec::new();
+    let (first_piece, counted) = (out.len(), (stats.swaths, stats.collinear_pieces_merged));
     for pair in lines.windows(2) {
         let (s0, s1) = (pair[0].0, pair[1].0);
-        if s1 - s0 <= s_tol {
+        if s1 - s0 <= s_tol && !narrow {
             continue;
         }
         let sm = 0.5 * (s0 + s1);
@@ -723,7 +738,12 @@ fn trace(
                     // within s_tol) an endpoint of the segment within s_tol is used exactly;
                     // at a landing cut (another receiver's end) only one within `cut_tol`.
                     let end = |s: f64| -> Option<TracePoint> {
-                        let snap = if s == s0 || s == s1 { s_tol } else { cut_tol };
+                        // A narrow swath's ends are its edge's end lines, not merged ESLs.
+                        let snap = if (s == s0 || s == s1) && !narrow {
+                            s_tol
+                        } else {
+                            cut_tol
+                        };
                         // Of two ends (a segment shorter than the tolerance), the nearer,
                         // whatever the face's corner order made first (ties: the
                         // lexicographically smaller point).
@@ -771,6 +791,20 @@ fn trace(
         }
         if !landed {
             stats.swaths_unlanded += 1;
+        }
+    }
+    // A narrow swath landing shorter than ε in all is a shadow feature under ε on its
+    // receivers too (an edge shorter than ε, a part smaller than ε): merged away, as
+    // ε-visibility merges small features. Only a receiver slanted to the lines (or a
+    // chain of such edges along the light) draws it out to a boundary worth drawing.
+    if narrow {
+        let landed: f64 = out[first_piece..]
+            .iter()
+            .map(|p| (p.b.position() - p.a.position()).length())
+            .sum();
+        if landed < eps {
+            (stats.swaths, stats.collinear_pieces_merged) = counted;
+            out.truncate(first_piece);
         }
     }
 }
@@ -1695,5 +1729,93 @@ mod tests {
         let far_right = sheet(1, 1, [1.03, 2.0], [-0.5, 1.5], 2.0);
         let (pieces, stats) = swath_under(&[left, far_right]);
         assert_eq!(pieces.len(), 1, "{stats:?}");
+    }
+
+    /// A sun at 16° to the plane x = 0 and an open sheet in it (a fan from C) whose rim,
+    /// three edges 3ε long along y at z = 0, is 0.84ε across the light each and 2.5ε in
+    /// all: the rim and its boundaries on `receiver` (one quad, instance 1).
+    fn narrow_rim_over(receiver: [DVec3; 4]) -> (Vec<DVec3>, Vec<super::super::Discontinuity>) {
+        let v = DVec3::new;
+        let rim: Vec<DVec3> = (0..4)
+            .map(|k| v(0., 1.0 + 3.0 * EPS * k as f64, 0.))
+            .collect();
+        let mut sheet = rim.clone();
+        sheet.push(v(0., 1.045, 0.2));
+        let fan = (0..3).map(|k| [4, k, k + 1]).collect();
+        let quad = (receiver.to_vec(), vec![[0, 1, 2], [0, 2, 3]]);
+        let prepared = prepared_exact(&[(sheet, fan), quad]);
+        let faces = SceneFaces::new(&prepared, &[1], &[0], 10.0);
+        let (mut all, mut stats) = (Vec::new(), VisibilityStats::default());
+        super::super::family_boundaries(
+            &faces,
+            &[0],
+            &LineFamily::Parallel { dir: RIM_SUN },
+            &|_, _| true,
+            0,
+            EPS,
+            &mut all,
+            &mut stats,
+            None,
+        );
+        (rim, all)
+    }
+
+    const RIM_SUN: DVec3 = DVec3::new(0.28, -0.96, 0.0);
+
+    /// The length of the boundaries with both ends on the rim's swath plane z = 0.
+    fn along_the_rim(all: &[super::super::Discontinuity], check: impl Fn(DVec3)) -> f64 {
+        let mut covered = 0.0;
+        for d in all {
+            let (a, b) = (d.a.position(), d.b.position());
+            if [a, b].iter().all(|p| p.z.abs() < 1e-12) {
+                check(a);
+                check(b);
+                covered += (b - a).length();
+            }
+        }
+        covered
+    }
+
+    /// 2CylinderEngine at ε_rel 1e-3 in four faces: a plate's rim runs nearly along the
+    /// light, so each of its edges is narrower than ε across the lines, and the receiver
+    /// behind it is parallel to the plate, so the rim's shadow is as long as the rim. Here
+    /// the receiver is the plane x = 5ε: the rim's shadow on it, 9ε long from R0's shadow to
+    /// R3's, must be a boundary: it bounds the sheet's shadow there, and no other swath
+    /// casts it (the engine's receiver face took one value over a lit part 4ε wide).
+    #[test]
+    fn a_rim_of_edges_narrower_than_eps_across_the_light_casts_its_shadow() {
+        let v = DVec3::new;
+        let x = 5.0 * EPS;
+        let (rim, all) = narrow_rim_over([
+            v(x, 0.5, -0.3),
+            v(x, 1.5, -0.3),
+            v(x, 1.5, 0.5),
+            v(x, 0.5, 0.5),
+        ]);
+        let shadow = |p: DVec3| p + RIM_SUN * ((x - p.x) / RIM_SUN.x);
+        let (lo, hi) = (shadow(rim[0]).y, shadow(rim[3]).y);
+        let covered = along_the_rim(&all, |p| {
+            assert!((p.x - x).abs() < 1e-12, "{p}");
+            assert!(p.y >= lo - 1e-12 && p.y <= hi + 1e-12, "{p}");
+        });
+        assert!((covered - 9.0 * EPS).abs() < 1e-12, "covered {covered}");
+    }
+
+    /// The same rim over a receiver facing the light: each rim edge's shadow there is 0.84ε
+    /// long, a feature under ε on the receiver too, merged away (the sheet's other edges
+    /// still cast their boundaries).
+    #[test]
+    fn a_narrow_swath_landing_shorter_than_eps_is_merged_away() {
+        let v = DVec3::new;
+        let (q, u, w) = (v(0.056, 0.808, 0.), v(0.96, 0.28, 0.), v(0., 0., 1.));
+        let (rim, all) = narrow_rim_over([
+            q - u * 0.5 - w * 0.5,
+            q + u * 0.5 - w * 0.5,
+            q + u * 0.5 + w * 0.5,
+            q - u * 0.5 + w * 0.5,
+        ]);
+        assert_eq!(rim.len(), 4);
+        assert_eq!(along_the_rim(&all, |_| {}), 0.0);
+        assert!(!all.is_empty(), "the sheet's other edges land");
     }
 }
