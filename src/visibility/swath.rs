@@ -1751,6 +1751,7 @@ mod tests {
             &[0],
             &LineFamily::Parallel { dir: RIM_SUN },
             &|_, _| true,
+            None,
             0,
             EPS,
             &mut all,
