@@ -53,6 +53,7 @@ use super::{
     VisibilityStats,
 };
 use crate::accel::Ray;
+use crate::geom::Aabb;
 use crate::mesh::NONE;
 use crate::scene::{Emitter, Light};
 
@@ -161,8 +162,8 @@ fn light_events(
     if !eee {
         return;
     }
-    let candidates = eee_candidates(faces, &vee);
     let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+    let candidates = all_eee_candidates(faces, occluders, &edges, e.direction, &casts, &vee, eps);
     let (found, found_stats) = candidates
         .par_iter()
         .map(|&(k, e1, e2)| {
@@ -471,7 +472,36 @@ const EEE_SAMPLES: usize = 16;
 /// Deepest bisection of a sample interval.
 const EEE_MAX_DEPTH: u32 = 48;
 
-impl Eee<'_> {
+impl<'a> Eee<'a> {
+    /// The swath of emitter edge `emitter` (lit side `away`) and occluder edges `natives`;
+    /// None unless both are edges.
+    fn new(
+        faces: &'a SceneFaces<'a>,
+        emitter: (DVec3, DVec3),
+        away: DVec3,
+        natives: [Element; 2],
+        eps: f64,
+    ) -> Option<Eee<'a>> {
+        let edge_of = |e: &Element| -> Option<([DVec3; 2], Vec<DVec3>)> {
+            let Element::Edge { instance, edge } = *e else {
+                return None;
+            };
+            Some(faces.prepared.instances[instance as usize].edge_and_opposite_corners(edge))
+        };
+        let (p, op) = edge_of(&natives[0])?;
+        let (q, oq) = edge_of(&natives[1])?;
+        Some(Eee {
+            faces,
+            x0: emitter.0,
+            x1: emitter.1,
+            away,
+            edges: [p, q],
+            natives,
+            opposite: [op, oq],
+            eps,
+        })
+    }
+
     fn x(&self, t: f64) -> DVec3 {
         self.x0 + (self.x1 - self.x0) * t
     }
@@ -531,38 +561,47 @@ impl Eee<'_> {
 
     /// The first face the line meets beyond the farther edge (global id).
     fn first_beyond(&self, l: &FamilyLine) -> Option<u32> {
+        self.first_hit_beyond(l).map(|h| h.prim)
+    }
+
+    fn first_hit_beyond(&self, l: &FamilyLine) -> Option<crate::accel::Hit> {
         let far = l.lambda[0].max(l.lambda[1]);
-        self.faces
-            .bvh
-            .closest_hit(
-                &Ray::new(l.x, l.dir),
-                far + self.eps,
-                far + 2.0 * self.faces.diagonal,
-            )
-            .map(|h| h.prim)
+        self.faces.bvh.closest_hit(
+            &Ray::new(l.x, l.dir),
+            far + self.eps,
+            far + 2.0 * self.faces.diagonal,
+        )
     }
 
     fn state(&self, t: f64) -> LineState {
+        self.state_reach(t).0
+    }
+
+    /// What the line at t does, and how far it reaches past the emitter where it meets the
+    /// first face beyond the farther edge, in units of the farther edge's distance (None:
+    /// it meets none, or is off or blocked).
+    fn state_reach(&self, t: f64) -> (LineState, Option<f64>) {
         let Some((l, c)) = self.cast_at(t) else {
-            return LineState::Off;
+            return (LineState::Off, None);
         };
         // Unoccluded from the emitter to the farther edge, meeting both (an ESL's test).
         if !self.natives.iter().all(|n| c.met(n, self.faces)) {
-            return LineState::Blocked;
+            return (LineState::Blocked, None);
         }
-        let Some(g) = self.first_beyond(&l) else {
-            return LineState::Unlanded;
+        let Some(hit) = self.first_hit_beyond(&l) else {
+            return (LineState::Unlanded, None);
         };
-        let g = g as usize;
+        let reach = Some(hit.t / l.lambda[0].max(l.lambda[1]));
+        let g = hit.prim as usize;
         let r = self.faces.faces[g];
         let mesh = &self.faces.prepared.instances[r.instance as usize];
         // A closed surface's face turned from the line is in its own shadow there.
         let away =
             mesh.closed[r.face as usize] && mesh.face_normals[r.face as usize].dot(l.dir) >= 0.0;
         if self.faces.is_receiver[g] && !away {
-            LineState::Lands(g as u32)
+            (LineState::Lands(g as u32), reach)
         } else {
-            LineState::Unlanded
+            (LineState::Unlanded, reach)
         }
     }
 
@@ -695,8 +734,9 @@ impl Eee<'_> {
     /// an occluder (at `t_out`): the t where the family's line meets the line of a third
     /// edge, one the cast at `t_in` met besides the natives or one of the face hit at
     /// `t_out`, within the segment. Searched outward from `t_out` past `t_in` (the fat
-    /// line is blocked only once ε inside, so the exact line is on the landing side) while
-    /// the landing point stays within 8ε, then bisected. The nearest such t, if any.
+    /// line is blocked only once ε inside, so the exact line is on the landing side) in
+    /// doubling steps until one lands 8ε from `t_in`'s point, then bisected; kept if it lands
+    /// within 8ε. The nearest such t, if any.
     fn e4_exact(&self, t_in: f64, t_out: f64, g: u32) -> Option<f64> {
         let (_, c) = self.cast_at(t_in)?;
         let mut thirds: Vec<[DVec3; 2]> = Vec::new();
@@ -728,13 +768,13 @@ impl Eee<'_> {
             };
             let (mut near, mut far) = (t_out, t_out);
             let mut found = false;
+            let within = |t: f64| {
+                self.point_on(t, g)
+                    .is_some_and(|p| (p - p_in).length() <= 8.0 * self.eps)
+            };
             for k in 0..60 {
                 let t = t_out + side * h * 2f64.powi(k);
-                if !(0.0..=1.0).contains(&t)
-                    || self
-                        .point_on(t, g)
-                        .is_none_or(|p| (p - p_in).length() > 8.0 * self.eps)
-                {
+                if !(0.0..=1.0).contains(&t) {
                     break;
                 }
                 let Some(gt) = meet(t, third) else {
@@ -743,6 +783,11 @@ impl Eee<'_> {
                 (near, far) = (far, t);
                 if (gt > 0.0) != (g_out > 0.0) {
                     found = true;
+                    break;
+                }
+                // The step that overshoots the 8ε window is still tested: the root may be
+                // inside it (checked once bisected).
+                if !within(t) {
                     break;
                 }
             }
@@ -760,6 +805,9 @@ impl Eee<'_> {
                 }
             }
             let t = 0.5 * (near + far);
+            if !within(t) {
+                continue;
+            }
             // It must meet the edge itself, beyond the emitter.
             let Some(l) = self.line(t) else {
                 continue;
@@ -777,6 +825,111 @@ impl Eee<'_> {
             }
         }
         best
+    }
+
+    /// The pieces of the emitter edge (between [`Eee::cuts`]) where the line meets both
+    /// edges within them as silhouettes: constant between cuts, so decided at the middle.
+    fn windows(&self) -> Vec<(f64, f64)> {
+        self.cuts()
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .filter(|&(lo, hi)| {
+                hi - lo > 1e-12
+                    && self
+                        .line(0.5 * (lo + hi))
+                        .is_some_and(|l| self.in_swath(&l))
+            })
+            .collect()
+    }
+
+    /// The E4 events of piece `lo`–`hi` in closed form, sorted: the t where the family's line
+    /// crosses an edge of a face in the region its lines sweep from the emitter to `reach`
+    /// times the farther edge's distance (the hull of the emitter's piece and the farther
+    /// edge's part scaled out from it). The planes through e(t) and each edge have normals
+    /// n(t) = (a − e(t)) × (b − e(t)), affine in t; the line (in the first two) meets the
+    /// third edge's line where the three are dependent: det[n₁, n₂, n₃] = 0, a quadratic (the
+    /// t² parts are all ⊥ the emitter edge, so the t³ term vanishes). Kept where it meets the
+    /// edge within it (ε slack), beyond the emitter and within the reach.
+    fn third_edge_events(&self, lo: f64, hi: f64, reach: f64) -> Vec<f64> {
+        let nudge = 1e-9 * (hi - lo);
+        let (Some(l0), Some(l1)) = (self.line(lo + nudge), self.line(hi - nudge)) else {
+            return Vec::new();
+        };
+        let f = usize::from(l0.lambda[1] > l0.lambda[0]);
+        let far = |l: &FamilyLine| l.x + l.dir * l.lambda[f];
+        let mut pts = vec![l0.x, l1.x];
+        for p in [far(&l0), far(&l1)] {
+            for x in [l0.x, l1.x] {
+                pts.push(x + (p - x) * reach);
+            }
+        }
+        let region = Hull::of(&pts, self.eps);
+        let mut thirds: Vec<[DVec3; 2]> = Vec::new();
+        self.faces.bvh.query_where(
+            |b| region.overlaps(b),
+            |g| {
+                let tri = &self.faces.tris[g as usize];
+                thirds.extend((0..3).map(|k| {
+                    let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                    // One order per edge, whichever face it comes from.
+                    if (a.x, a.y, a.z) < (b.x, b.y, b.z) {
+                        [a, b]
+                    } else {
+                        [b, a]
+                    }
+                }));
+            },
+        );
+        thirds.sort_by(|p, q| {
+            let key = |e: &[DVec3; 2]| [e[0].x, e[0].y, e[0].z, e[1].x, e[1].y, e[1].z];
+            key(p)
+                .iter()
+                .zip(key(q).iter())
+                .map(|(a, b)| a.total_cmp(b))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        thirds.dedup();
+        let dx = self.x1 - self.x0;
+        let plane = |[a, b]: [DVec3; 2]| ((a - self.x0).cross(b - self.x0), (b - a).cross(dx));
+        let det = |u: DVec3, v: DVec3, w: DVec3| u.dot(v.cross(w));
+        let [(c1, m1), (c2, m2)] = self.edges.map(plane);
+        let mut ts = Vec::new();
+        for third in thirds {
+            if self
+                .edges
+                .iter()
+                .any(|e| *e == third || *e == [third[1], third[0]])
+            {
+                continue;
+            }
+            let (c3, m3) = plane(third);
+            let g0 = det(c1, c2, c3);
+            let g1 = det(m1, c2, c3) + det(c1, m2, c3) + det(c1, c2, m3);
+            let g2 = det(c1, m2, m3) + det(m1, c2, m3) + det(m1, m2, c3);
+            let slack = self.eps / (third[1] - third[0]).length();
+            for t in quadratic_roots(g2, g1, g0) {
+                if t <= lo || t >= hi {
+                    continue;
+                }
+                let Some(l) = self.line(t) else {
+                    continue;
+                };
+                let Some((lambda, u)) = closest_on_lines(l.x, l.dir, third) else {
+                    continue;
+                };
+                if lambda > 0.0
+                    && lambda <= reach * l.lambda[f] + self.eps
+                    && u >= -slack
+                    && u <= 1.0 + slack
+                {
+                    ts.push(t);
+                }
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        ts.dedup();
+        ts
     }
 
     /// Whether face `g` has the welded edge `edge` (instance, id).
@@ -814,13 +967,272 @@ fn distance_to_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     (p - (a + e * t)).length()
 }
 
+/// An EEE swath to trace: (emitter edge, E1, E2), E1 < E2.
+type EeeCandidate = (usize, Element, Element);
+
+/// The EEE candidates of every emitter edge (`edges`, lit side `away`): the complete source
+/// ([`complete_eee_candidates`]) with the pairs the VEE lines name (`vee`, see
+/// [`eee_candidates`]) that have a piece where both are met as silhouettes. Those are among
+/// the first (a test checks) except where a pair's silhouette test is not constant between
+/// its faces' planes (an edge along the lines within ε from part of the emitter edge):
+/// found anyway, they cost nothing. (emitter edge, E1, E2), sorted, deduplicated.
+fn all_eee_candidates(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    edges: &[(DVec3, DVec3)],
+    away: DVec3,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    vee: &[(usize, [Element; 2])],
+    eps: f64,
+) -> Vec<EeeCandidate> {
+    let mut out = Vec::new();
+    for (k, &edge) in edges.iter().enumerate() {
+        let found = complete_eee_candidates(faces, occluders, edge, away, casts, eps);
+        out.extend(found.into_iter().map(|(a, b)| (k, a, b)));
+    }
+    // An edge of an instance that casts no shadow (a receiver's, met by a VEE line beyond
+    // the occluders) makes no EEE event.
+    let casting = |e: Element| match e {
+        Element::Edge { instance, .. } => occluders.contains(&(instance as usize)),
+        Element::Vertex { .. } => false,
+    };
+    out.extend(eee_candidates(faces, vee).into_iter().filter(|&(k, a, b)| {
+        casting(a)
+            && casting(b)
+            && Eee::new(faces, edges[k], away, [a, b], eps).is_some_and(|e| !e.windows().is_empty())
+    }));
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Every pair of occluder edges (E1 < E2, sharing no vertex, both casting: `casts`) with an
+/// EEE swath on emitter edge `emitter` (lit side `away`): some piece of it where the family's
+/// line meets both within them, beyond the emitter, as silhouettes ([`Eee::windows`]).
+/// Found without testing all pairs: the nearer edge of a pair lies on a segment from e(t)
+/// to the farther one, so inside the tetrahedron of the emitter edge's part where the
+/// farther one is a silhouette ([`silhouette_range`]) and that edge; the BVH gives the faces
+/// in it, and their edges are paired with it when their own silhouette range overlaps.
+/// Sorted, deduplicated.
+fn complete_eee_candidates(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    emitter: (DVec3, DVec3),
+    away: DVec3,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    eps: f64,
+) -> Vec<(Element, Element)> {
+    let (x0, x1) = emitter;
+    let mut capable: Vec<(Element, [DVec3; 2], (f64, f64))> = Vec::new();
+    for &i in occluders {
+        let mesh = &faces.prepared.instances[i];
+        let found: Vec<_> = (0..mesh.topology.edges.len() as u32)
+            .into_par_iter()
+            .filter_map(|e| {
+                let (ends, opposite) = mesh.edge_and_opposite_corners(e);
+                if !casts(ends[0], ends[1]) {
+                    return None;
+                }
+                let range = silhouette_range(ends, &opposite, emitter, eps)?;
+                let element = Element::Edge {
+                    instance: i as u32,
+                    edge: e,
+                };
+                Some((element, ends, range))
+            })
+            .collect();
+        capable.extend(found);
+    }
+    capable.sort_by_key(|c| c.0);
+    capable.dedup_by_key(|c| c.0);
+    let ends_of = |e: Element| match e {
+        Element::Edge { instance, edge } => {
+            faces.prepared.instances[instance as usize].topology.edges[edge as usize].v
+        }
+        Element::Vertex { .. } => [NONE; 2],
+    };
+    let mut out: Vec<(Element, Element)> = capable
+        .par_iter()
+        .flat_map_iter(|&(e1, [a, b], (lo, hi))| {
+            let x = |t: f64| x0 + (x1 - x0) * t;
+            let shaft = Hull::of(&[x(lo), x(hi), a, b], eps);
+            let mut near: Vec<Element> = Vec::new();
+            faces.bvh.query_where(
+                |bx| shaft.overlaps(bx),
+                |g| {
+                    if !faces.is_occluder[g as usize] {
+                        return;
+                    }
+                    let r = faces.faces[g as usize];
+                    let topo = &faces.prepared.instances[r.instance as usize].topology;
+                    for &edge in &topo.face_edges[r.face as usize] {
+                        if edge != NONE {
+                            near.push(Element::Edge {
+                                instance: r.instance,
+                                edge,
+                            });
+                        }
+                    }
+                },
+            );
+            near.sort_unstable();
+            near.dedup();
+            let (capable, ends_of) = (&capable, &ends_of);
+            near.into_iter().filter_map(move |e2| {
+                let j = capable.binary_search_by_key(&e2, |c| c.0).ok()?;
+                let (lo2, hi2) = capable[j].2;
+                let (Element::Edge { instance: i1, .. }, Element::Edge { instance: i2, .. }) =
+                    (e1, e2)
+                else {
+                    return None;
+                };
+                let (v1, v2) = (ends_of(e1), ends_of(e2));
+                // Edges through one vertex: their lines all pass through it (a VE wedge).
+                if e2 == e1
+                    || lo2 > hi
+                    || hi2 < lo
+                    || (i1 == i2 && v1.iter().any(|v| v2.contains(v)))
+                {
+                    return None;
+                }
+                let natives = [e1.min(e2), e1.max(e2)];
+                let eee = Eee::new(faces, emitter, away, natives, eps)?;
+                (!eee.windows().is_empty()).then_some((natives[0], natives[1]))
+            })
+        })
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The hull of the t on emitter edge `emitter` from which edge `ends` (its faces' third
+/// corners `opposite`) is a silhouette ([`classify_silhouette`]); None if from none. The test
+/// changes only where e(t) crosses one of its faces' planes, so it is decided at the middle
+/// of each piece between those.
+fn silhouette_range(
+    ends: [DVec3; 2],
+    opposite: &[DVec3],
+    (x0, x1): (DVec3, DVec3),
+    eps: f64,
+) -> Option<(f64, f64)> {
+    let [p, q] = ends;
+    let dx = x1 - x0;
+    let mut cuts = vec![0.0, 1.0];
+    for &o in opposite {
+        let n = (q - p).cross(o - p);
+        let den = n.dot(dx);
+        if den != 0.0 {
+            let t = n.dot(p - x0) / den;
+            if t > 0.0 && t < 1.0 {
+                cuts.push(t);
+            }
+        }
+    }
+    cuts.sort_by(f64::total_cmp);
+    let mut range: Option<(f64, f64)> = None;
+    for w in cuts.windows(2) {
+        let family = LineFamily::Point {
+            pos: x0 + dx * (0.5 * (w[0] + w[1])),
+        };
+        if classify_silhouette(p, q, opposite, &family, eps) == EdgeRole::Generator {
+            range = Some(range.map_or((w[0], w[1]), |(lo, _)| (lo, w[1])));
+        }
+    }
+    range
+}
+
+/// The real roots of a₂t² + a₁t + a₀ (a linear or no equation when the leading terms vanish
+/// to rounding against the largest coefficient).
+fn quadratic_roots(a2: f64, a1: f64, a0: f64) -> Vec<f64> {
+    let scale = a2.abs().max(a1.abs()).max(a0.abs());
+    if !(scale > 0.0) || !scale.is_finite() {
+        return Vec::new();
+    }
+    if a2.abs() <= 1e-12 * scale {
+        return if a1.abs() > 1e-12 * scale {
+            vec![-a0 / a1]
+        } else {
+            Vec::new()
+        };
+    }
+    let disc = a1 * a1 - 4.0 * a2 * a0;
+    if disc < 0.0 {
+        return Vec::new();
+    }
+    // The stable form: no cancellation between a₁ and the root of the discriminant.
+    let q = -0.5 * (a1 + a1.signum() * disc.sqrt());
+    if q == 0.0 {
+        return vec![0.0];
+    }
+    vec![q / a2, a0 / q]
+}
+
+/// A convex region: the hull of a few points, grown by ε, for BVH queries. Its planes are
+/// those through three of the points with all the others on one side (brute force: the
+/// regions here have at most six points); a flat hull gets its plane both ways.
+struct Hull {
+    bounds: Aabb,
+    /// Unit outward normals and points on the planes.
+    planes: Vec<(DVec3, DVec3)>,
+    eps: f64,
+}
+
+impl Hull {
+    fn of(points: &[DVec3], eps: f64) -> Hull {
+        let bounds = Aabb::from_points(points);
+        let scale = bounds.diagonal();
+        let mut planes = Vec::new();
+        let n = points.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                for k in j + 1..n {
+                    let (a, b, c) = (points[i], points[j], points[k]);
+                    let normal = (b - a).cross(c - a);
+                    if !(normal.length() > 1e-12 * scale * scale) {
+                        continue;
+                    }
+                    let m = normal.normalize();
+                    let h: Vec<f64> = points.iter().map(|p| m.dot(*p - a)).collect();
+                    let tol = 1e-12 * scale;
+                    if h.iter().all(|&h| h <= tol) {
+                        planes.push((m, a));
+                    }
+                    if h.iter().all(|&h| h >= -tol) {
+                        planes.push((-m, a));
+                    }
+                }
+            }
+        }
+        Hull {
+            bounds: bounds.inflated(eps),
+            planes,
+            eps,
+        }
+    }
+
+    /// Whether box `b` may meet the region (no plane has it wholly outside: conservative).
+    fn overlaps(&self, b: &Aabb) -> bool {
+        let (lo, hi) = (self.bounds, b);
+        if lo.min.cmpgt(hi.max).any() || lo.max.cmplt(hi.min).any() {
+            return false;
+        }
+        let (c, h) = (b.center(), b.extent() * 0.5);
+        self.planes
+            .iter()
+            .all(|(m, p)| m.dot(c - *p) - m.abs().dot(h) <= self.eps)
+    }
+}
+
 /// Traces the EEE swath of emitter edge `emitter` (lit side `away`) and occluder edges
 /// `natives` (E1, E2): the t range of the emitter edge is cut where the family's structure
 /// changes in closed form ([`Eee::cuts`]: VEE lines, silhouette changes, the emitter's
 /// corners); in each piece where the line meets both edges as silhouettes, the line is
-/// sampled and bisected where its fat-ray validity or landing face changes (E4 lines with
-/// an occluder's edge, or a receiver's edge), and the landing points on each receiver face
-/// (a conic arc) are joined by chords within ε/2 of it. Appends the segments.
+/// sampled on a grid and once between each two consecutive E4 events of the piece's third
+/// edges ([`Eee::third_edge_events`]), and bisected where its fat-ray validity or landing face
+/// changes (E4 lines with an occluder's edge, or a receiver's edge); the landing points on
+/// each receiver face (a conic arc) are joined by chords within ε/2 of it. Appends the
+/// segments.
 #[allow(clippy::too_many_arguments)]
 fn trace_eee(
     faces: &SceneFaces,
@@ -832,52 +1244,36 @@ fn trace_eee(
     stats: &mut VisibilityStats,
     out: &mut Vec<Discontinuity>,
 ) {
-    let edge_of = |e: &Element| -> Option<([DVec3; 2], Vec<DVec3>)> {
-        let Element::Edge { instance, edge } = *e else {
-            return None;
-        };
-        Some(faces.prepared.instances[instance as usize].edge_and_opposite_corners(edge))
-    };
-    let (Some((p, op)), Some((q, oq))) = (edge_of(&natives[0]), edge_of(&natives[1])) else {
+    let Some(eee) = Eee::new(faces, emitter, away, natives, eps) else {
         return;
     };
     stats.eee_candidates += 1;
-    let eee = Eee {
-        faces,
-        x0: emitter.0,
-        x1: emitter.1,
-        away,
-        edges: [p, q],
-        natives,
-        opposite: [op, oq],
-        eps,
-    };
     let before = out.len();
-    let cuts = eee.cuts();
-    for w in cuts.windows(2) {
-        let (lo, hi) = (w[0], w[1]);
-        if hi - lo <= 1e-12 {
-            continue;
-        }
-        // Constant in closed form between cuts: decided once, at the middle.
-        match eee.line(0.5 * (lo + hi)) {
-            Some(l) if eee.in_swath(&l) => {}
-            _ => continue,
-        }
+    for (lo, hi) in eee.windows() {
         // The ends just inside (exactly at a cut the line lies along a face or through an
         // edge's end, where the tests are undecided).
         let nudge = 1e-9 * (hi - lo);
-        let mut samples: Vec<Sample> = Vec::with_capacity(4 * EEE_SAMPLES);
-        let grid: Vec<Sample> = (0..=EEE_SAMPLES)
-            .map(|i| {
-                let t = lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64;
-                let t = t.clamp(lo + nudge, hi - nudge);
-                Sample {
-                    t,
-                    state: eee.state(t),
-                }
-            })
-            .collect();
+        let sample = |t: f64| {
+            let t = t.clamp(lo + nudge, hi - nudge);
+            let (state, reach) = eee.state_reach(t);
+            (Sample { t, state }, reach)
+        };
+        let mut grid: Vec<Sample> = Vec::with_capacity(2 * EEE_SAMPLES);
+        let mut reach = 1.0f64;
+        for i in 0..=EEE_SAMPLES {
+            let (s, r) = sample(lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64);
+            reach = reach.max(r.unwrap_or(1.0));
+            grid.push(s);
+        }
+        // The state changes only at E4 events (the line crossing a third edge), so one
+        // sample between each two consecutive ones sees every blocker and landing face, however
+        // narrow; the bisection then finds the change between samples that differ.
+        let events = eee.third_edge_events(lo, hi, reach);
+        let bounds: Vec<f64> = [lo].into_iter().chain(events).chain([hi]).collect();
+        grid.extend(bounds.windows(2).map(|w| sample(0.5 * (w[0] + w[1])).0));
+        grid.sort_by(|a, b| a.t.total_cmp(&b.t));
+        grid.dedup_by(|a, b| a.t == b.t);
+        let mut samples: Vec<Sample> = Vec::with_capacity(4 * grid.len());
         samples.push(grid[0]);
         for pair in grid.windows(2) {
             eee.refine(pair[0], pair[1], 0, &mut samples);
@@ -1539,5 +1935,428 @@ mod tests {
         // Deterministic: the same segments again.
         let (again, _) = area_boundaries(&faces, &[1, 2], &lights, AreaEvents::All, EEE_EPS);
         assert_eq!(all, again);
+    }
+
+    /// The element of the edge of instance `i` with ends `ends` (either order).
+    fn edge_element(p: &Prepared, i: usize, ends: [DVec3; 2]) -> Element {
+        let mesh = &p.instances[i];
+        let e = (0..mesh.topology.edges.len())
+            .find(|&e| {
+                let v = mesh.topology.edges[e]
+                    .v
+                    .map(|w| mesh.weld.positions[w as usize]);
+                v == ends || v == [ends[1], ends[0]]
+            })
+            .expect("the edge");
+        Element::Edge {
+            instance: i as u32,
+            edge: e as u32,
+        }
+    }
+
+    /// Distance from `p` to the curve `f` over [t0, t1] (a dense polyline) and the t of its
+    /// nearest point.
+    fn off_curve(p: DVec3, f: impl Fn(f64) -> DVec3, (t0, t1): (f64, f64)) -> (f64, f64) {
+        let n = 20_000;
+        let pts: Vec<(f64, DVec3)> = (0..=n)
+            .map(|i| {
+                let t = t0 + (t1 - t0) * i as f64 / n as f64;
+                (t, f(t))
+            })
+            .collect();
+        pts.windows(2)
+            .map(|w| (distance_to_segment(p, w[0].1, w[1].1), w[0].0))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap()
+    }
+
+    /// Two long skew bars (the borders of open strips), BAR1 above BAR2, crossing in
+    /// projection, and the slot's x range in a plate at height `SLOT_Y`.
+    const BAR1: [DVec3; 2] = [DVec3::new(-1.0, 2.2, -4.0), DVec3::new(1.0, 2.6, 4.0)];
+    const BAR2: [DVec3; 2] = [DVec3::new(-4.0, 1.2, 1.0), DVec3::new(4.0, 2.2, -1.0)];
+    const SLOT_Y: f64 = 2.75;
+    const SLOT_X: [f64; 2] = [-0.15, 0.07];
+    /// ε for the bars: their conic curves gently (1.6 mm off its chord between the E4 lines).
+    const BARS_EPS: f64 = 1e-4;
+
+    /// A strip whose border is `e`, `w` wide.
+    fn strip(e: [DVec3; 2], w: DVec3) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        (
+            vec![e[0], e[1], e[1] + w, e[0] + w],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+    }
+
+    /// A horizontal plate at height y over x ∈ [−1.2, 1.2], z ∈ [−1.2, 0.4] with a
+    /// rectangular slot x ∈ `SLOT_X`, z ∈ [−0.6, −0.2]: the ring between them, 8 triangles.
+    fn slotted_plate(y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let (o, i) = ([-1.2, 1.2, -1.2, 0.4], [SLOT_X[0], SLOT_X[1], -0.6, -0.2]);
+        let rect = |r: [f64; 4]| {
+            [
+                DVec3::new(r[0], y, r[2]),
+                DVec3::new(r[1], y, r[2]),
+                DVec3::new(r[1], y, r[3]),
+                DVec3::new(r[0], y, r[3]),
+            ]
+        };
+        let mut pos = rect(o).to_vec();
+        pos.extend(rect(i));
+        let mut tris = Vec::new();
+        for k in 0..4u32 {
+            let (a, b) = (k, (k + 1) % 4);
+            tris.push([a, b, b + 4]);
+            tris.push([a, b + 4, a + 4]);
+        }
+        (pos, tris)
+    }
+
+    /// The family's line from `x` meeting the lines of `e1` and `e2`, downward (computed
+    /// independently of the tracer: the planes through x and each edge meet in it).
+    fn family_dir(x: DVec3, e1: [DVec3; 2], e2: [DVec3; 2]) -> DVec3 {
+        let n1 = (e1[0] - x).cross(e1[1] - x);
+        let n2 = (e2[0] - x).cross(e2[1] - x);
+        let d = n1.cross(n2).normalize();
+        if d.y > 0.0 {
+            -d
+        } else {
+            d
+        }
+    }
+
+    fn at_height(x: DVec3, d: DVec3, y: f64) -> DVec3 {
+        x + d * ((y - x.y) / d.y)
+    }
+
+    /// The bars, the slotted plate and the ground under a 1 × 1 rect light at height 3.
+    fn bars_scene() -> (Prepared, Light) {
+        let meshes = vec![
+            square(10.0, 0.0),
+            strip(BAR1, DVec3::new(0.3, 0.0, 0.0)),
+            strip(BAR2, DVec3::new(0.0, 0.0, 0.3)),
+            slotted_plate(SLOT_Y),
+        ];
+        let rect = light(
+            LightKind::Rect {
+                width: 1.0,
+                height: 1.0,
+            },
+            DVec3::new(0.0, 3.0, 0.0),
+        );
+        (prepared_exact(&meshes), rect)
+    }
+
+    #[test]
+    fn eee_swath_no_vee_line_names_is_traced_between_its_e4_lines() {
+        // The family of the emitter edge at z = −0.5 and the bars' borders: the plate blocks
+        // it from both of the edge's corners (no VEE line through them is valid; the bars'
+        // ends are far away, so no VE wedge's VEE line names the pair either), the slot lets
+        // it through in the middle, between the E4 lines through the slot's ends.
+        let (p, rect) = bars_scene();
+        let faces = SceneFaces::new(&p, &[0], &[1, 2, 3], 30.0);
+        let e = Emitter::of(&rect, BARS_EPS).unwrap();
+        let corners = e.corners();
+        let k = (0..4)
+            .find(|&k| corners[k].z < -0.4 && corners[(k + 1) % 4].z < -0.4)
+            .unwrap();
+        let (x0, x1) = (corners[k], corners[(k + 1) % 4]);
+        let x = |t: f64| x0 + (x1 - x0) * t;
+        let ground = |t: f64| at_height(x(t), family_dir(x(t), BAR1, BAR2), 0.0);
+        let at_slot = |t: f64| at_height(x(t), family_dir(x(t), BAR1, BAR2), SLOT_Y);
+        // The crossing's x is monotone in t: the E4 lines by bisection.
+        let increasing = at_slot(1.0).x > at_slot(0.0).x;
+        let root = |xs: f64| {
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..100 {
+                let m = 0.5 * (lo + hi);
+                if (at_slot(m).x < xs) == increasing {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let (ta, tb) = {
+            let (a, b) = (root(SLOT_X[0]), root(SLOT_X[1]));
+            (a.min(b), a.max(b))
+        };
+        assert!(0.1 < ta && tb < 0.9, "{ta} {tb}");
+        for t in [0.0, 1.0, ta, tb, 0.5 * (ta + tb)] {
+            // Both corners' lines on the plate, the middle in the slot, z inside it.
+            let z = at_slot(t).z;
+            assert!(z > -0.6 && z < -0.2, "{t}: {z}");
+        }
+        // The trace is a curve: its ends' chord is far from its middle.
+        let (a, m, b) = (ground(ta), ground(0.5 * (ta + tb)), ground(tb));
+        assert!(distance_to_segment(m, a, b) > 5.0 * BARS_EPS);
+
+        let lights = [rect];
+        let occluders = [1, 2, 3];
+        let (edges_only, _) = area_boundaries(
+            &faces,
+            &occluders,
+            &lights,
+            AreaEvents::CornersAndEdges,
+            BARS_EPS,
+        );
+        let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, BARS_EPS);
+        assert!(st.eee_swaths > 0, "{st:?}");
+        assert_eq!(all[..edges_only.len()], edges_only[..]);
+        let eee = &all[edges_only.len()..];
+        // Every point of the conic between the E4 lines is within ε of an EEE segment ...
+        for i in 1..400 {
+            let g = ground(ta + (tb - ta) * i as f64 / 400.0);
+            let off = eee
+                .iter()
+                .map(|d| distance_to_segment(g, d.a.position(), d.b.position()))
+                .fold(f64::MAX, f64::min);
+            assert!(off <= BARS_EPS, "{g}: {off} from the EEE segments");
+        }
+        // ... and segments end at the E4 lines, where the family meets the slot's ends.
+        for t in [ta, tb] {
+            let nearest = eee
+                .iter()
+                .flat_map(|d| [d.a.position(), d.b.position()])
+                .map(|q| (q - ground(t)).length())
+                .fold(f64::MAX, f64::min);
+            assert!(nearest <= 1e-6, "E4 end at t {t}: {nearest}");
+        }
+        // The pair is in the complete source, and its own trace lies on the conic over
+        // [ta, tb] only, whole.
+        let pair = [edge_element(&p, 1, BAR1), edge_element(&p, 2, BAR2)];
+        let (e1, e2) = (pair[0].min(pair[1]), pair[0].max(pair[1]));
+        let complete = complete_eee_candidates(
+            &faces,
+            &occluders,
+            (x0, x1),
+            e.direction,
+            &|_, _| true,
+            BARS_EPS,
+        );
+        assert!(complete.contains(&(e1, e2)), "{complete:?}");
+        let (mut st, mut segs) = (VisibilityStats::default(), Vec::new());
+        trace_eee(
+            &faces,
+            (x0, x1),
+            e.direction,
+            [e1, e2],
+            0,
+            BARS_EPS,
+            &mut st,
+            &mut segs,
+        );
+        assert_eq!(st.e4_lines, 2, "{st:?}");
+        for t in [ta, tb] {
+            let nearest = segs
+                .iter()
+                .flat_map(|d| [d.a.position(), d.b.position()])
+                .map(|q| (q - ground(t)).length())
+                .fold(f64::MAX, f64::min);
+            assert!(nearest <= 1e-9, "E4 end at t {t}: {nearest}");
+        }
+        let mut length = 0.0;
+        for d in &segs {
+            let (p, q) = (d.a.position(), d.b.position());
+            for y in [p, q, (p + q) * 0.5] {
+                let (off, _) = off_curve(y, ground, (ta, tb));
+                assert!(off <= BARS_EPS, "{y} is {off} off the trace");
+            }
+            length += (q - p).length();
+        }
+        let arc: f64 = (0..10_000)
+            .map(|i| {
+                let t = |k: f64| ta + (tb - ta) * k / 10_000.0;
+                (ground(t(i as f64 + 1.0)) - ground(t(i as f64))).length()
+            })
+            .sum();
+        assert!(
+            length <= arc * (1.0 + 1e-9) && length > arc * (1.0 - 1e-3),
+            "{length} vs {arc}"
+        );
+    }
+
+    #[test]
+    fn eee_trace_is_cut_by_a_blocker_narrower_than_a_sixteenth_of_its_range() {
+        // A strip at height 2.5 (the family's lines cross it at x = 1.4 t − 0.6) that hides
+        // the edges over a 200th of the swath's t range, between two samples of a 16-sample
+        // grid (which, with its bisection, stepped over it): the trace has a gap there,
+        // ended by the two E4 lines.
+        let range = predicted_range();
+        let w = range.1 - range.0;
+        let (ta, tb) = (
+            range.0 + w * (8.3 / 16.0),
+            range.0 + w * (8.3 / 16.0 + 1.0 / 200.0),
+        );
+        let (xa, xb) = (1.4 * ta - 0.6, 1.4 * tb - 0.6);
+        let blocker = (
+            vec![
+                DVec3::new(xa, 2.5, -3.0),
+                DVec3::new(xb, 2.5, -3.0),
+                DVec3::new(xb, 2.5, 3.0),
+                DVec3::new(xa, 2.5, 3.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        );
+        let (segs, st) = eee_trace(&[blocker]);
+        assert_eq!((st.eee_swaths, st.e4_lines), (1, 2), "{st:?}");
+        for d in &segs {
+            let (p, q) = (d.a.position(), d.b.position());
+            for x in [p, q, (p + q) * 0.5] {
+                let (off, t) = off_trace(x, range);
+                assert!(off <= EEE_EPS, "{x}: {off}");
+                // Nothing inside the blocked range (to the dense polyline's resolution).
+                assert!(
+                    t <= ta + 1e-4 || t >= tb - 1e-4,
+                    "{x}: t {t} in ({ta}, {tb})"
+                );
+            }
+        }
+        for t in [ta, tb] {
+            let e4 = predicted(t).2;
+            let nearest = segs
+                .iter()
+                .flat_map(|d| [d.a.position(), d.b.position()])
+                .map(|x| (x - e4).length())
+                .fold(f64::MAX, f64::min);
+            assert!(nearest <= 1e-9, "E4 end {nearest} from {e4}");
+        }
+    }
+
+    /// The candidates the VEE lines of the EV swaths and VE wedges name, as
+    /// [`light_events`] gathers them, those of occluder edges with a piece in the swath.
+    fn named_candidates(
+        faces: &SceneFaces,
+        occluders: &[usize],
+        light: &Light,
+        eps: f64,
+    ) -> (Vec<(DVec3, DVec3)>, Vec<EeeCandidate>) {
+        let e = Emitter::of(light, eps).unwrap();
+        let offset = e.direction.dot(e.origin);
+        let beyond = |p: DVec3| e.direction.dot(p) - offset > eps;
+        let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
+        let corners = e.corners();
+        let n = corners.len();
+        let (mut all, mut stats) = (Vec::new(), VisibilityStats::default());
+        let mut vee = Vec::new();
+        for (k, &corner) in corners.iter().enumerate() {
+            let mut found = Vec::new();
+            let family = LineFamily::Point { pos: corner };
+            family_boundaries(
+                faces,
+                occluders,
+                &family,
+                &casts,
+                0,
+                eps,
+                &mut all,
+                &mut stats,
+                Some(&mut found),
+            );
+            for pair in found {
+                vee.push(((k + n - 1) % n, pair));
+                vee.push((k, pair));
+            }
+        }
+        let edges: Vec<(DVec3, DVec3)> =
+            (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+        for (k, &edge) in edges.iter().enumerate() {
+            let mut found = Vec::new();
+            vertex_wedges(
+                faces, occluders, edge, &beyond, 0, eps, &mut all, &mut stats, &mut found,
+            );
+            vee.extend(found.into_iter().map(|pair| (k, pair)));
+        }
+        let casting = |e: Element| match e {
+            Element::Edge { instance, .. } => occluders.contains(&(instance as usize)),
+            Element::Vertex { .. } => false,
+        };
+        let named = eee_candidates(faces, &vee)
+            .into_iter()
+            .filter(|&(k, a, b)| {
+                casting(a)
+                    && casting(b)
+                    && Eee::new(faces, edges[k], e.direction, [a, b], eps)
+                        .is_some_and(|s| !s.windows().is_empty())
+            })
+            .collect();
+        (edges, named)
+    }
+
+    #[test]
+    fn complete_eee_candidates_hold_every_pair_a_vee_line_names() {
+        let [sheet1, sheet2] = skew_sheets();
+        let (sin, cos) = 0.4f64.sin_cos();
+        let cube: Vec<DVec3> = (0..8)
+            .map(|k| {
+                let (x, y, z) = (
+                    if k & 1 == 0 { -0.3 } else { 0.3 },
+                    if k & 2 == 0 { 0.8 } else { 1.4 },
+                    if k & 4 == 0 { -0.3 } else { 0.3 },
+                );
+                DVec3::new(cos * x + sin * z - 0.6, y, -sin * x + cos * z)
+            })
+            .collect();
+        let mut cube_tris = Vec::new();
+        for axis in [1u32, 2, 4] {
+            for side in [0u32, axis] {
+                let f: Vec<u32> = (0..8u32).filter(|k| k & axis == side).collect();
+                cube_tris.push([f[0], f[1], f[3]]);
+                cube_tris.push([f[0], f[3], f[2]]);
+            }
+        }
+        let rect = |w: f64| {
+            light(
+                LightKind::Rect {
+                    width: w,
+                    height: w,
+                },
+                DVec3::new(0.0, 3.0, 0.0),
+            )
+        };
+        let (bars, bars_light) = bars_scene();
+        let scenes = [
+            (
+                prepared_exact(&[square(10.0, 0.0), sheet1.clone(), sheet2]),
+                rect(2.0),
+            ),
+            (
+                prepared_exact(&[square(10.0, 0.0), sheet1, (cube, cube_tris)]),
+                rect(2.0),
+            ),
+            (bars, bars_light),
+        ];
+        let mut named_total = 0;
+        for (s, (p, l)) in scenes.iter().enumerate() {
+            let occluders: Vec<usize> = (1..p.instances.len()).collect();
+            let faces = SceneFaces::new(p, &[0], &occluders, 30.0);
+            let (edges, named) = named_candidates(&faces, &occluders, l, EEE_EPS);
+            let e = Emitter::of(l, EEE_EPS).unwrap();
+            let offset = e.direction.dot(e.origin);
+            let beyond = |p: DVec3| e.direction.dot(p) - offset > EEE_EPS;
+            let complete: Vec<Vec<(Element, Element)>> = edges
+                .iter()
+                .map(|&edge| {
+                    complete_eee_candidates(
+                        &faces,
+                        &occluders,
+                        edge,
+                        e.direction,
+                        &|a, b| beyond(a) || beyond(b),
+                        EEE_EPS,
+                    )
+                })
+                .collect();
+            for &(k, a, b) in &named {
+                assert!(
+                    complete[k].binary_search(&(a, b)).is_ok(),
+                    "scene {s}: ({k}, {a:?}, {b:?}) not in {:?}",
+                    complete[k]
+                );
+            }
+            named_total += named.len();
+            let all: usize = complete.iter().map(Vec::len).sum();
+            assert!(all >= named.len());
+        }
+        assert!(named_total > 0);
     }
 }
