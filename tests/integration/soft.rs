@@ -289,12 +289,17 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
         corners["discontinuity_segments"].as_u64().unwrap() + v.ve_segments,
         v.discontinuity_segments
     );
-    // The EEE candidates are traced, but the fixture's one occluder is a convex box: no line
-    // grazes two of its skew edges without entering it, so none lands.
-    assert!(all["eee_candidates"].as_u64().unwrap() > 0, "{all}");
+    // The fixture's one occluder is a convex box: seen from any point its silhouette loop
+    // projects one-to-one onto its outline, so no line from the emitter meets two of its
+    // silhouette edges: no EEE candidate (the VEE lines named 88, which landed nothing).
     assert_eq!(
-        (all["eee_swaths"].as_u64(), all["eee_segments"].as_u64()),
-        (Some(0), Some(0))
+        (
+            all["eee_candidates"].as_u64(),
+            all["eee_swaths"].as_u64(),
+            all["eee_segments"].as_u64()
+        ),
+        (Some(0), Some(0), Some(0)),
+        "{all}"
     );
     assert_eq!(corners["eee_candidates"], 0);
     let (bi, ni, _) = open_edges(&path);
