@@ -21,16 +21,22 @@
 //! EEE: for an emitter edge e(t) and two occluder edges E1, E2, the line from e(t) meeting
 //! both lines is unique (the planes through e(t) and each edge meet in it); the lines sweep
 //! a ruled quadric, whose trace on a receiver face is a conic arc (`trace_eee`). The
-//! candidates are the pairs the VEE lines of the EV swaths and VE wedges name (the swath
-//! ends there, joining those events). The t range is cut in closed form where the line
-//! passes an end of either edge (VEE lines), where either edge's silhouette status changes
-//! (e(t) crosses one of its faces' planes) and at the emitter's corners; inside, the line is
-//! sampled and bisected where its fat-ray validity (both edges met, unoccluded from the
-//! emitter) or its landing face changes; pieces end on receiver edges at canonical edge
-//! points and on E4 lines (a third, occluder edge) exactly where the family meets that edge;
-//! the landing points are joined by chords within ε/2 of the conic. Not found: EEE swaths
-//! no VEE line names (their ends all E4 lines or emitter corners), and blockers narrower
-//! than the initial sampling (16 samples per piece of t).
+//! candidates are every pair with some t where the line meets both within them as
+//! silhouettes (`complete_eee_candidates`): for each occluder edge that is a silhouette from
+//! part of the emitter edge, the BVH gives the faces in the tetrahedron of that part and the
+//! edge (a pair's nearer edge lies in its farther one's), whose edges are tested in closed
+//! form; the pairs the VEE lines of the EV swaths and VE wedges name are among them. The t
+//! range is cut in closed form where the line passes an end of either edge (VEE lines),
+//! where either edge's silhouette status changes (e(t) crosses one of its faces' planes) and
+//! at the emitter's corners; inside, the line is sampled on a grid and once between each
+//! two consecutive E4 events of the edges of the faces its lines sweep (the t where it
+//! crosses a third edge: a quadratic), so no blocker or landing face is stepped over, and
+//! bisected where its fat-ray validity (both edges met, unoccluded from the emitter) or its
+//! landing face changes; pieces end on receiver edges at canonical edge points and on E4
+//! lines (a third, occluder edge) exactly where the family meets that edge; the landing
+//! points are joined by chords within ε/2 of the conic. The swept region reaches as far as
+//! the farthest landing of the grid's lines: a blocker beyond that (in front of a receiver
+//! farther than every sampled landing) is found only if the grid or bisection meets it.
 //!
 //! Across such a surface the irradiance of the emitter changes its derivative, so the
 //! segments go to the receivers tagged with the area light: the faces are split along them,
