@@ -2779,6 +2779,7 @@ mod tests {
                 occluders,
                 &family,
                 &casts,
+                None,
                 0,
                 eps,
                 &mut all,
