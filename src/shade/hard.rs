@@ -939,6 +939,40 @@ mod tests {
             .collect()
     }
 
+    /// A mesh (`name`, positions, indices) and a square plate (four corners, `plate`) above
+    /// it, baked analytically at absolute ε `eps` under a sun straight down (−y).
+    fn bake_under_plate(
+        (name, positions, indices): (&str, &[f32], &[u16]),
+        plate: &[f32; 12],
+        eps: f64,
+    ) -> (Scene, crate::Bake) {
+        use crate::scene::testutil::{load_json, Bin};
+        let mut bin = Bin::default();
+        let mut prims = Vec::new();
+        for (pos, idx) in [(positions, indices), (&plate[..], &[0, 2, 1, 0, 3, 2][..])] {
+            let p = bin.f32s(pos, "VEC3");
+            let i = bin.u16s(idx);
+            prims.push(
+                serde_json::json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}),
+            );
+        }
+        let scene = load_json(&bin.gltf(serde_json::json!({
+            "scene": 0, "scenes": [{"nodes": [0, 1]}],
+            "nodes": [{"mesh": 0, "name": name}, {"mesh": 1, "name": "Plate"}],
+            "meshes": prims,
+        })))
+        .expect("scene");
+        let opts = crate::BakeOptions {
+            method: crate::Method::Analytic,
+            epsilon: crate::geom::EpsilonSpec::Absolute(eps),
+            suns: vec![DVec3::new(0.0, -1.0, 0.0)],
+            scene_lights: false,
+            ..Default::default()
+        };
+        let bake = crate::bake(&scene, &opts, &crate::NoProgress).expect("bake");
+        (scene, bake)
+    }
+
     /// A triangular tube 10 long along x, 0.1 across (a spider's leg), whose every ring the
     /// weld at ε = 0.2 joins into one vertex, so each of its 6 faces collapses onto the one
     /// welded pair (x = 0, x = 10) that no welded face holds; under a plate at y = 1 over
@@ -948,9 +982,7 @@ mod tests {
     /// size too (ε alike).
     #[test]
     fn faces_collapsed_onto_a_pair_no_welded_face_holds_are_shaded_band_by_band() {
-        use crate::scene::testutil::{load_json, Bin};
         for scale in [1.0, 1e-3f32] {
-            let mut bin = Bin::default();
             let ring = [(0.05f32, 0.0f32), (-0.025, -0.0433), (-0.025, 0.0433)];
             let mut tube: Vec<f32> = Vec::new();
             for x in [0.0, 10.0f32] {
@@ -964,32 +996,12 @@ mod tests {
                 let s = (r + 1) % 3;
                 tube_idx.extend([r, r + 3, s + 3, r, s + 3, s]);
             }
-            let plate: Vec<f32> = [1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-                .map(|c: f32| c * scale)
-                .to_vec();
-            let plate_idx: Vec<u16> = vec![0, 2, 1, 0, 3, 2];
-            let mut prims = Vec::new();
-            for (pos, idx) in [(&tube, &tube_idx), (&plate, &plate_idx)] {
-                let p = bin.f32s(pos, "VEC3");
-                let i = bin.u16s(idx);
-                prims.push(
-                    serde_json::json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}),
-                );
-            }
-            let scene = load_json(&bin.gltf(serde_json::json!({
-                "scene": 0, "scenes": [{"nodes": [0, 1]}],
-                "nodes": [{"mesh": 0, "name": "Tube"}, {"mesh": 1, "name": "Plate"}],
-                "meshes": prims,
-            })))
-            .expect("scene");
-            let opts = crate::BakeOptions {
-                method: crate::Method::Analytic,
-                epsilon: crate::geom::EpsilonSpec::Absolute(0.2 * scale as f64),
-                suns: vec![DVec3::new(0.0, -1.0, 0.0)],
-                scene_lights: false,
-                ..Default::default()
-            };
-            let bake = crate::bake(&scene, &opts, &crate::NoProgress).expect("bake");
+            let plate = [
+                1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0f32,
+            ]
+            .map(|c| c * scale);
+            let (scene, bake) =
+                bake_under_plate(("Tube", &tube, &tube_idx), &plate, 0.2 * scale as f64);
             let tube_instance = scene
                 .instances
                 .iter()
@@ -1028,8 +1040,6 @@ mod tests {
     /// the shadow had its centroid at x ≈ 2.7, lit, and baked the shadow lit.
     #[test]
     fn a_face_collapsed_by_the_weld_is_shaded_band_by_band() {
-        use crate::scene::testutil::{load_json, Bin};
-        let mut bin = Bin::default();
         let mut strip: Vec<f32> = Vec::new();
         for z in [0.0, 1.0, 1.1, 2.1f32] {
             strip.extend([0.0, 0.0, z, 10.0, 0.0, z]);
@@ -1040,30 +1050,8 @@ mod tests {
             let (a, b, c, d) = (2 * r, 2 * r + 1, 2 * r + 3, 2 * r + 2);
             strip_idx.extend([a, c, b, a, d, c]);
         }
-        let plate: Vec<f32> = vec![1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 3.0, 1.0, 1.0, 3.0];
-        let plate_idx: Vec<u16> = vec![0, 2, 1, 0, 3, 2];
-        let mut prims = Vec::new();
-        for (pos, idx) in [(&strip, &strip_idx), (&plate, &plate_idx)] {
-            let p = bin.f32s(pos, "VEC3");
-            let i = bin.u16s(idx);
-            prims.push(
-                serde_json::json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]}),
-            );
-        }
-        let scene = load_json(&bin.gltf(serde_json::json!({
-            "scene": 0, "scenes": [{"nodes": [0, 1]}],
-            "nodes": [{"mesh": 0, "name": "Strip"}, {"mesh": 1, "name": "Plate"}],
-            "meshes": prims,
-        })))
-        .expect("scene");
-        let opts = crate::BakeOptions {
-            method: crate::Method::Analytic,
-            epsilon: crate::geom::EpsilonSpec::Absolute(0.2),
-            suns: vec![DVec3::new(0.0, -1.0, 0.0)],
-            scene_lights: false,
-            ..Default::default()
-        };
-        let bake = crate::bake(&scene, &opts, &crate::NoProgress).expect("bake");
+        let plate = [1.0, 1.0, -1.0, 2.0, 1.0, -1.0, 2.0, 1.0, 3.0, 1.0, 1.0, 3.0];
+        let (scene, bake) = bake_under_plate(("Strip", &strip, &strip_idx), &plate, 0.2);
         let strip_instance = scene
             .instances
             .iter()

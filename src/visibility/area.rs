@@ -2578,6 +2578,15 @@ mod tests {
         (prepared_exact(&meshes), rect)
     }
 
+    /// Distance from `p` to the nearest end of any of `segments`.
+    fn nearest_end(segments: &[Discontinuity], p: DVec3) -> f64 {
+        segments
+            .iter()
+            .flat_map(|d| [d.a.position(), d.b.position()])
+            .map(|q| (q - p).length())
+            .fold(f64::MAX, f64::min)
+    }
+
     #[test]
     fn eee_swath_no_vee_line_names_is_traced_between_its_e4_lines() {
         // The family of the emitter edge at z = −0.5 and the bars' borders: the plate blocks
@@ -2647,11 +2656,7 @@ mod tests {
         }
         // ... and segments end at the E4 lines, where the family meets the slot's ends.
         for t in [ta, tb] {
-            let nearest = eee
-                .iter()
-                .flat_map(|d| [d.a.position(), d.b.position()])
-                .map(|q| (q - ground(t)).length())
-                .fold(f64::MAX, f64::min);
+            let nearest = nearest_end(&eee, ground(t));
             assert!(nearest <= 1e-6, "E4 end at t {t}: {nearest}");
         }
         // The pair is in the complete source, and its own trace lies on the conic over
@@ -2680,11 +2685,7 @@ mod tests {
         );
         assert_eq!(st.e4_lines, 2, "{st:?}");
         for t in [ta, tb] {
-            let nearest = segs
-                .iter()
-                .flat_map(|d| [d.a.position(), d.b.position()])
-                .map(|q| (q - ground(t)).length())
-                .fold(f64::MAX, f64::min);
+            let nearest = nearest_end(&segs, ground(t));
             assert!(nearest <= 1e-9, "E4 end at t {t}: {nearest}");
         }
         let mut length = 0.0;
