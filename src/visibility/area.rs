@@ -2656,7 +2656,7 @@ mod tests {
         }
         // ... and segments end at the E4 lines, where the family meets the slot's ends.
         for t in [ta, tb] {
-            let nearest = nearest_end(&eee, ground(t));
+            let nearest = nearest_end(eee, ground(t));
             assert!(nearest <= 1e-6, "E4 end at t {t}: {nearest}");
         }
         // The pair is in the complete source, and its own trace lies on the conic over
