@@ -421,12 +421,28 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
 /// Issue 4's invariants under scale and offset: the rect-light fixture scaled by 1e-3 and
 /// 1e3 (ε relative, the light's size scaled with its node) and moved 1e6 away bakes to the
 /// same refined topology (triangles and vertices per primitive, so the refinement decided
-/// every split alike) with the same values to f32 rounding.
+/// every split alike) with the same values to f32 rounding; with the area-light events
+/// (EV, VE and EEE: `--area-events=all`) too.
 #[test]
 fn soft_bake_is_scale_and_offset_invariant() {
+    use epsbake::visibility::area::AreaEvents;
+    for events in [
+        AreaEvents::Off,
+        AreaEvents::Corners,
+        AreaEvents::CornersAndEdges,
+        AreaEvents::All,
+    ] {
+        soft_bake_is_scale_and_offset_invariant_with(events);
+    }
+}
+
+fn soft_bake_is_scale_and_offset_invariant_with(events: epsbake::visibility::area::AreaEvents) {
     use crate::robust::{output_size, under_root};
     let name = "rect_light_over_plane.glb";
-    let opts = analytic(0.02);
+    let opts = BakeOptions {
+        area_events: events,
+        ..analytic(0.02)
+    };
     let bake =
         |scene: &epsbake::scene::Scene| epsbake::bake(scene, &opts, &NoProgress).expect("bake");
     let base_scene = epsbake::scene::load(&fixture(name)).unwrap();
@@ -441,7 +457,7 @@ fn soft_bake_is_scale_and_offset_invariant() {
         let moved = bake(&scene);
         let ratio = moved.tolerance.eps / (k * base.tolerance.eps);
         assert!((ratio - 1.0).abs() < 1e-6, "{root}: ε ratio {ratio}");
-        assert_eq!(output_size(&scene, &moved), reference, "{root}");
+        assert_eq!(output_size(&scene, &moved), reference, "{root}, {events:?}");
         for (a, b) in base.primitives.iter().zip(&moved.primitives) {
             let worst = a
                 .factor
@@ -449,7 +465,10 @@ fn soft_bake_is_scale_and_offset_invariant() {
                 .zip(&b.factor)
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0f32, f32::max);
-            assert!(worst <= 1e-5, "{root}: values differ by {worst}");
+            assert!(
+                worst <= 1e-5,
+                "{root}, {events:?}: values differ by {worst}"
+            );
         }
     }
 }
