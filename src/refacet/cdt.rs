@@ -5,6 +5,8 @@
 use spade::handles::{FixedDirectedEdgeHandle, FixedVertexHandle};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
+use glam::DVec2;
+
 use super::arrange::Planar;
 use super::predicates::orient2d;
 use super::{RefacetError, RefacetStats};
@@ -120,6 +122,91 @@ pub(super) fn triangulate(
         let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
         triangles.push([t[m], t[(m + 1) % 3], t[(m + 2) % 3]]);
     }
+    let mut fixed: std::collections::HashSet<[u32; 2]> =
+        walls.iter().map(|&e| edge_vertices(&cdt, e)).collect();
+    fixed.extend(constrained.iter().map(|&(ends, _)| ends));
+    let pos: Vec<DVec2> = planar.nodes.iter().map(|n| n.p).collect();
+    canonical_diagonals(&pos, &mut triangles, &fixed);
     triangles.sort_unstable();
     Ok((triangles, constrained))
+}
+
+/// Two triangles whose four corners are cocircular to within this angle (radians: the
+/// opposite angles' sum off π) are both Delaunay; which diagonal spade keeps then follows
+/// the rounding of the coordinates, so it changes when the scene is scaled or moved.
+const COCIRCULAR_ANGLE: f64 = 1e-9;
+
+/// Flips every free edge whose quadrilateral is cocircular within [`COCIRCULAR_ANGLE`] to
+/// the diagonal through the quad's smallest node index (indices are the same at any scale):
+/// the triangulation no longer depends on rounding where the Delaunay criterion is a tie (a
+/// grid's rectangles cut by shadow boundaries at grid-aligned fractions). Triangles stay
+/// counter-clockwise, smallest index first.
+fn canonical_diagonals(
+    pos: &[DVec2],
+    triangles: &mut [[u32; 3]],
+    fixed: &std::collections::HashSet<[u32; 2]>,
+) {
+    use std::collections::BTreeMap;
+    let angle = |p: DVec2, a: DVec2, b: DVec2| {
+        let (u, v) = (a - p, b - p);
+        u.perp_dot(v).abs().atan2(u.dot(v))
+    };
+    let rotate = |t: [u32; 3]| {
+        let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
+    };
+    // Directed edge → its triangle (ordered map: the scan order is by indices alone).
+    let mut by_edge: BTreeMap<(u32, u32), usize> = BTreeMap::new();
+    for (i, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            by_edge.insert((t[k], t[(k + 1) % 3]), i);
+        }
+    }
+    // Each flip puts the quad's smallest index on the diagonal; the cap only guards
+    // against cycling among many cocircular points.
+    let mut budget = 4 * triangles.len() + 16;
+    let mut changed = true;
+    while changed && budget > 0 {
+        changed = false;
+        let edges: Vec<(u32, u32)> = by_edge.keys().copied().filter(|&(a, b)| a < b).collect();
+        for (a, b) in edges {
+            let (Some(&i), Some(&j)) = (by_edge.get(&(a, b)), by_edge.get(&(b, a))) else {
+                continue;
+            };
+            if fixed.contains(&[a, b]) || budget == 0 {
+                continue;
+            }
+            let third = |t: [u32; 3], x: u32, y: u32| t.into_iter().find(|&v| v != x && v != y);
+            let (Some(c), Some(d)) = (third(triangles[i], a, b), third(triangles[j], a, b)) else {
+                continue;
+            };
+            if c.min(d) > a.min(b) {
+                continue;
+            }
+            let [pa, pb, pc, pd] = [a, b, c, d].map(|v| pos[v as usize]);
+            let off = angle(pc, pa, pb) + angle(pd, pb, pa) - std::f64::consts::PI;
+            // (a, b, c) and (b, a, d) are counter-clockwise; the flip gives (a, d, c) and
+            // (d, b, c), which must be too (a convex quad).
+            if off.abs() > COCIRCULAR_ANGLE
+                || !(orient2d(pa, pd, pc) > 0.0 && orient2d(pd, pb, pc) > 0.0)
+            {
+                continue;
+            }
+            for t in [triangles[i], triangles[j]] {
+                for k in 0..3 {
+                    by_edge.remove(&(t[k], t[(k + 1) % 3]));
+                }
+            }
+            triangles[i] = rotate([a, d, c]);
+            triangles[j] = rotate([d, b, c]);
+            for idx in [i, j] {
+                let t = triangles[idx];
+                for k in 0..3 {
+                    by_edge.insert((t[k], t[(k + 1) % 3]), idx);
+                }
+            }
+            budget -= 1;
+            changed = true;
+        }
+    }
 }

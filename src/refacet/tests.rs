@@ -932,3 +932,29 @@ fn ladder_face_cuts_a_collapsed_face_into_bands_between_matching_splits() {
     let odd = [vec![0.3], vec![0.4, 0.7], vec![]];
     assert_eq!(ladder_face(corners, &odd, 2), fan_face(corners, &odd));
 }
+
+#[test]
+fn cocircular_quads_take_the_same_diagonal_at_every_scale() {
+    // A right triangle cut by an axis-aligned cross: the rectangles between the cross, the
+    // legs and the corner are cocircular quads, whose free diagonal the Delaunay criterion
+    // leaves to the coordinates' rounding (as the rect fixture's grid, at 1e-3 scale).
+    let c = [v(0.0, 0.0), v(1.0, 0.0), v(0.0, 1.0)];
+    let g = (c[0] + c[1] + c[2]) / 3.0;
+    let c = c.map(|p| p - g);
+    let at = |x: f64, y: f64| v(x, y) - g;
+    let input = FaceInput {
+        corners: c,
+        edge_splits: [vec![0.2], vec![0.3, 0.8], vec![0.7]],
+        segments: vec![
+            seg(at(0.2, 0.0), at(0.2, 0.8), 0),
+            seg(at(0.0, 0.3), at(0.7, 0.3), 0),
+        ],
+    };
+    let tol = 1e-6;
+    let (out, _) = run(&input, tol);
+    assert_eq!(out.points.len(), 8, "{:?}", out.points);
+    for k in [1e-3, 1e3, 0.37, 3.1, 1.7e-5, 6.02e4] {
+        let (o, _) = run(&scaled(&input, k), tol * k);
+        assert_eq!(o.triangles, out.triangles, "scale {k}");
+    }
+}
