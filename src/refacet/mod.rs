@@ -35,11 +35,13 @@
 //! flood fill, so float positions of splits a hair off the edge line leave no slivers). spade
 //! never sees crossing constraints: a refusal would be counted in
 //! [`RefacetStats::constraints_refused`], never a panic. (spade's own
-//! `add_constraint_and_split` panics on fans of boundaries through one point.)
+//! `add_constraint_and_split` panics on fans of boundaries through one point.) Where the
+//! Delaunay criterion ties (a free edge whose quad is cocircular to 1e-9 rad), the diagonal
+//! through the quad's smallest node index is kept, not the one rounding favours.
 //!
 //! `merge_tol` is a length in face-frame units; values below `1e-12 ×` the longest edge are
 //! raised to that floor (float rounding). Scaling the face and `merge_tol` together gives the
-//! same topology.
+//! same topology (and, cocircular quads included, the same triangles).
 //!
 //! The output is deterministic: same input, same output (nothing depends on hash order).
 //! Edge points carry barycentrics exactly `(1−t, t, 0)` (permuted) and corners exactly `e_k`;
