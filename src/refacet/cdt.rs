@@ -118,9 +118,7 @@ pub(super) fn triangulate(
                 vs.map(|h| h.fix().index())
             )));
         }
-        let t = vs.map(|h| h.fix().index() as u32);
-        let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
-        triangles.push([t[m], t[(m + 1) % 3], t[(m + 2) % 3]]);
+        triangles.push(smallest_first(vs.map(|h| h.fix().index() as u32)));
     }
     let mut fixed: std::collections::HashSet<[u32; 2]> =
         walls.iter().map(|&e| edge_vertices(&cdt, e)).collect();
@@ -136,6 +134,12 @@ pub(super) fn triangulate(
 /// the rounding of the coordinates, so it changes when the scene is scaled or moved.
 const COCIRCULAR_ANGLE: f64 = 1e-9;
 
+/// A triangle's corners rotated (orientation kept) to start at its smallest index.
+fn smallest_first(t: [u32; 3]) -> [u32; 3] {
+    let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+    [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
+}
+
 /// Flips every free edge whose quadrilateral is cocircular within [`COCIRCULAR_ANGLE`] to
 /// the diagonal through the quad's smallest node index (indices are the same at any scale):
 /// the triangulation no longer depends on rounding where the Delaunay criterion is a tie (a
@@ -150,10 +154,6 @@ fn canonical_diagonals(
     let angle = |p: DVec2, a: DVec2, b: DVec2| {
         let (u, v) = (a - p, b - p);
         u.perp_dot(v).abs().atan2(u.dot(v))
-    };
-    let rotate = |t: [u32; 3]| {
-        let m = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
-        [t[m], t[(m + 1) % 3], t[(m + 2) % 3]]
     };
     // Directed edge → its triangle (ordered map: the scan order is by indices alone).
     let mut by_edge: BTreeMap<(u32, u32), usize> = BTreeMap::new();
@@ -197,8 +197,8 @@ fn canonical_diagonals(
                     by_edge.remove(&(t[k], t[(k + 1) % 3]));
                 }
             }
-            triangles[i] = rotate([a, d, c]);
-            triangles[j] = rotate([d, b, c]);
+            triangles[i] = smallest_first([a, d, c]);
+            triangles[j] = smallest_first([d, b, c]);
             for idx in [i, j] {
                 let t = triangles[idx];
                 for k in 0..3 {

@@ -347,15 +347,10 @@ impl Outline {
                 }
             }
         }
-        out[from..].sort_unstable();
-        let mut kept = from;
-        for i in from..out.len() {
-            if i == from || out[i] != out[kept - 1] {
-                out[kept] = out[i];
-                kept += 1;
-            }
-        }
-        out.truncate(kept);
+        let mut found = out.split_off(from);
+        found.sort_unstable();
+        found.dedup();
+        out.extend(found);
     }
 
     /// First guesses of the lower and upper extremal corners of a regular polygon of
@@ -2142,16 +2137,7 @@ mod tests {
             );
             pos.push(DVec3::new(cos * x + sin * z, y, -sin * x + cos * z));
         }
-        let mut tris = Vec::new();
-        for axis in [1u32, 2, 4] {
-            for side in [0u32, axis] {
-                // The four corners of the face with bit `axis` = side.
-                let f: Vec<u32> = (0..8u32).filter(|k| k & axis == side).collect();
-                tris.push([f[0], f[1], f[3]]);
-                tris.push([f[0], f[3], f[2]]);
-            }
-        }
-        let per_edge = wedge_segments((pos.clone(), tris));
+        let per_edge = wedge_segments((pos.clone(), cube_triangles()));
         let mut wedges_landing = 0;
         for (edge, segs) in &per_edge {
             let (a, b) = *edge;
@@ -2578,6 +2564,20 @@ mod tests {
         (prepared_exact(&meshes), rect)
     }
 
+    /// The 12 triangles of a box whose corner k has bit 1, 2, 4 of k choosing its x, y, z.
+    fn cube_triangles() -> Vec<[u32; 3]> {
+        let mut tris = Vec::new();
+        for axis in [1u32, 2, 4] {
+            for side in [0u32, axis] {
+                // The four corners of the face with bit `axis` = side.
+                let f: Vec<u32> = (0..8u32).filter(|k| k & axis == side).collect();
+                tris.push([f[0], f[1], f[3]]);
+                tris.push([f[0], f[3], f[2]]);
+            }
+        }
+        tris
+    }
+
     /// Distance from `p` to the nearest end of any of `segments`.
     fn nearest_end(segments: &[Discontinuity], p: DVec3) -> f64 {
         segments
@@ -2831,14 +2831,7 @@ mod tests {
                 DVec3::new(cos * x + sin * z - 0.6, y, -sin * x + cos * z)
             })
             .collect();
-        let mut cube_tris = Vec::new();
-        for axis in [1u32, 2, 4] {
-            for side in [0u32, axis] {
-                let f: Vec<u32> = (0..8u32).filter(|k| k & axis == side).collect();
-                cube_tris.push([f[0], f[1], f[3]]);
-                cube_tris.push([f[0], f[3], f[2]]);
-            }
-        }
+        let cube_tris = cube_triangles();
         let rect = |w: f64| {
             light(
                 LightKind::Rect {
