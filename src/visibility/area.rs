@@ -58,6 +58,8 @@
 //! Not covered: events with no generator on the emitter; the refinement places vertices
 //! along them.
 
+use std::cmp::Ordering;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -152,7 +154,11 @@ fn light_events(
             light.kind,
             LightKind::Disk { .. } | LightKind::SoftSun { .. }
         );
-        outline_events(faces, occluders, &e, regular, &casts, l, eps, all, stats);
+        let outline = Outline::new(&e, regular);
+        outline_events(faces, occluders, &outline, &casts, l, eps, all, stats);
+        if wedges {
+            outline_cones(faces, occluders, &outline, &beyond, l, eps, all, stats);
+        }
         return;
     }
     let corners = e.corners();
@@ -389,8 +395,8 @@ impl Outline {
     }
 }
 
-/// The EV events of an emitter with many corners (`e`: a disk, a soft sun, a large
-/// polygon; `regular`: a disk polygon): for each occluder edge that `casts`, the swaths
+/// The EV events of an emitter with many corners (`outline`: a disk, a soft sun, a large
+/// polygon): for each occluder edge that `casts`, the swaths
 /// from its extremal corners only ([`Outline::extremal`]), the outlines of the penumbra
 /// and the umbra; the corners between stand for a smooth outline and cast none. Each
 /// corner traces its own edges ([`family_boundaries`]), the corners in parallel; appended
@@ -399,15 +405,13 @@ impl Outline {
 fn outline_events(
     faces: &SceneFaces,
     occluders: &[usize],
-    e: &Emitter,
-    regular: bool,
+    outline: &Outline,
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
     light: u32,
     eps: f64,
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
 ) {
-    let outline = Outline::new(e, regular);
     let n = outline.at.len();
     // Per occluder, its edges bucketed by extremal corner: edge ids, corner k's from
     // starts[k] to starts[k + 1].
@@ -479,6 +483,304 @@ fn outline_events(
     }
 }
 
+/// A distant emitter's corners, for the VE wedges through an occluder vertex, stand this many
+/// scene diagonals from it toward each direction (as a parallel family's fat rays start,
+/// [`FatRay::from_light`]): beyond the scene, so every occluder between the sun and the
+/// vertex lies between the wedge's emitter edge and the vertex.
+const DISTANT_CORNER_REACH: f64 = 2.0;
+
+impl Outline {
+    /// The offset from `v` toward corner `k`: to a finite emitter's corner, or a distant
+    /// one's direction there.
+    fn toward(&self, k: usize, v: DVec3) -> DVec3 {
+        if self.distant {
+            self.at[k]
+        } else {
+            self.at[k] - v
+        }
+    }
+
+    /// Corner `k` as the lines through `v` leave it: a finite emitter's corner, or a point
+    /// beyond the scene (`reach`: its diagonal) toward a distant one's direction.
+    fn corner_for(&self, k: usize, v: DVec3, reach: f64) -> DVec3 {
+        if self.distant {
+            v + self.at[k] * (DISTANT_CORNER_REACH * reach)
+        } else {
+            self.at[k]
+        }
+    }
+
+    /// Whether the plane through `v` of unit normal `m` has corners strictly on both sides,
+    /// or one on it (to rounding). A regular polygon is inscribed in its circle, so a plane
+    /// clear of the circle is clear of it: decided in O(1).
+    fn plane_cuts(&self, v: DVec3, m: DVec3) -> bool {
+        if let Some(r) = self.radius {
+            let centre = if self.distant {
+                -self.direction
+            } else {
+                self.origin - v
+            };
+            let extent = r * m.dot(self.ex).hypot(m.dot(self.ey));
+            if m.dot(centre).abs() > extent + PLANE_SLACK * (centre.length() + r) {
+                return false;
+            }
+        }
+        let (mut above, mut below) = (false, false);
+        for k in 0..self.at.len() {
+            match corner_side(m, self.toward(k, v)) {
+                1 => above = true,
+                -1 => below = true,
+                _ => return true,
+            }
+        }
+        above && below
+    }
+}
+
+/// Float slack (relative to the distances involved, not ε) under which a corner lies on a
+/// plane through an occluder vertex.
+const PLANE_SLACK: f64 = 1e-12;
+
+/// The side of the plane through the vertex of unit normal `m` that the offset `w` points
+/// to: 1, −1, or 0 within [`PLANE_SLACK`].
+fn corner_side(m: DVec3, w: DVec3) -> i8 {
+    let h = m.dot(w);
+    if h.abs() <= PLANE_SLACK * w.length() {
+        0
+    } else if h > 0.0 {
+        1
+    } else {
+        -1
+    }
+}
+
+/// Which edges of the outline (edge k: corners k, k + 1) some line through occluder vertex
+/// `v` (its faces' `wedges`) from a point of them grazes the surface at `v` (the vertex
+/// test): `None` when none does. The test changes only where the emitter point crosses the
+/// plane of one of `v`'s faces, or on a folded fan the plane through `v` and two of its
+/// faces' corners, so the outline is cut at the edges such a plane crosses (a plane meets
+/// a convex outline at two edges at most), each arc between them is classified once (at its
+/// middle) and each cut edge by [`grazed_from_edge`]. A vertex none of whose planes crosses
+/// the emitter (most, for a small one) costs one vertex test.
+fn cone_grazed_edges(
+    outline: &Outline,
+    v: DVec3,
+    wedges: &[[DVec3; 2]],
+    reach: f64,
+    eps: f64,
+) -> Option<Vec<bool>> {
+    let n = outline.at.len();
+    let grazed_at = |w: DVec3| classify_vertex(v, wedges, -w) == VertexRole::Generator;
+    // The test projects the faces' wedges along the line: it changes where a wedge flips
+    // (the line crosses its face's plane) or where the ends of two wedges pass each other
+    // (a folded fan, a saddle: the line crosses the plane through two faces' corners).
+    let mut ring: Vec<DVec3> = wedges.iter().flatten().copied().collect();
+    ring.sort_by(|x, y| {
+        [x.x, x.y, x.z]
+            .partial_cmp(&[y.x, y.y, y.z])
+            .unwrap_or(Ordering::Equal)
+    });
+    ring.dedup();
+    let planes: Vec<DVec3> = (0..ring.len())
+        .flat_map(|i| (i + 1..ring.len()).map(move |j| (i, j)))
+        .filter_map(|(i, j)| (ring[i] - v).cross(ring[j] - v).try_normalize())
+        .filter(|&m| outline.plane_cuts(v, m))
+        .collect();
+    if planes.is_empty() {
+        return grazed_at(outline.toward(0, v)).then(|| vec![true; n]);
+    }
+    let sides: Vec<Vec<i8>> = (0..n)
+        .map(|k| {
+            let w = outline.toward(k, v);
+            planes.iter().map(|&m| corner_side(m, w)).collect()
+        })
+        .collect();
+    let cut: Vec<bool> = (0..n)
+        .map(|k| {
+            let (x, y) = (&sides[k], &sides[(k + 1) % n]);
+            x.iter().zip(y).any(|(&p, &q)| p != q || p == 0)
+        })
+        .collect();
+    let Some(first_cut) = cut.iter().position(|&c| c) else {
+        return grazed_at(outline.toward(0, v)).then(|| vec![true; n]);
+    };
+    let mut grazed = vec![false; n];
+    // Walk once round from the first cut edge: each run of uncut edges between is one arc.
+    let (mut k, mut walked) = (first_cut, 0);
+    while walked < n {
+        if cut[k] {
+            let edge = (
+                outline.corner_for(k, v, reach),
+                outline.corner_for((k + 1) % n, v, reach),
+            );
+            grazed[k] = grazed_from_edge(v, wedges, edge, eps);
+            (k, walked) = ((k + 1) % n, walked + 1);
+            continue;
+        }
+        let m = (0..n - walked).take_while(|&j| !cut[(k + j) % n]).count();
+        // Classified at its middle, away from the planes that end it.
+        let w = if m % 2 == 0 {
+            outline.toward((k + m / 2) % n, v)
+        } else {
+            let j = (k + m / 2) % n;
+            (outline.toward(j, v) + outline.toward((j + 1) % n, v)) * 0.5
+        };
+        let g = grazed_at(w);
+        for j in 0..m {
+            grazed[(k + j) % n] = g;
+        }
+        (k, walked) = ((k + m) % n, walked + m);
+    }
+    grazed.iter().any(|&g| g).then_some(grazed)
+}
+
+/// The chords (corner `[from, to]`, counter-clockwise) whose VE wedges through occluder
+/// vertex `v` trace its cone over the `grazed` edges of the outline: each maximal run of
+/// grazed edges (the whole outline from corner 0 if all are) is cut into chords as long as
+/// every corner they skip has its line through `v` within ε/2 of the chord's lines over the
+/// scene (`reach`, its diagonal: its distance from the chord, scaled by how far the lines
+/// run beyond `v`), so a cone whose polygon is finer than ε there costs fewer wedges; a
+/// chord spans a quarter of the outline at most. The vertex test along a chord is decided
+/// by its own wedge ([`swath::trace_vertex_wedge`]).
+fn cone_chords(
+    outline: &Outline,
+    v: DVec3,
+    grazed: &[bool],
+    reach: f64,
+    eps: f64,
+) -> Vec<[usize; 2]> {
+    let n = grazed.len();
+    let corner = |k: usize| outline.corner_for(k % n, v, reach);
+    // Whether the chord from corner `from` over `len` edges keeps every skipped corner's
+    // line within ε/2 of its own lines.
+    let fits = |from: usize, len: usize| {
+        let (a, b) = (corner(from), corner(from + len));
+        (1..len).all(|j| {
+            let p = corner(from + j);
+            let far = reach / (p - v).length().max(eps);
+            let scale = if outline.distant { far } else { far.max(1.0) };
+            distance_to_segment(p, a, b) * scale <= 0.5 * eps
+        })
+    };
+    let max_len = (n / 4).max(1);
+    let (start, total) = match grazed.iter().position(|&g| !g) {
+        None => (0, n),
+        Some(k) => (k + 1, n),
+    };
+    let mut chords = Vec::new();
+    let mut j = 0;
+    while j < total {
+        if !grazed[(start + j) % n] {
+            j += 1;
+            continue;
+        }
+        let run = (0..total - j)
+            .take_while(|&i| grazed[(start + j + i) % n])
+            .count();
+        let mut done = 0;
+        while done < run {
+            let from = start + j + done;
+            let cap = (run - done).min(max_len);
+            // Gallop, then bisect, to the longest chord that fits (checked whole).
+            let (mut lo, mut hi) = (1, cap + 1);
+            let mut len = 2;
+            while len <= cap && fits(from, len) {
+                lo = len;
+                len *= 2;
+            }
+            hi = hi.min(len);
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                if fits(from, mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            chords.push([from % n, (from + lo) % n]);
+            done += lo;
+        }
+        j += run;
+    }
+    chords
+}
+
+/// The VE events of an emitter with many corners (`outline`: a disk, a soft sun, a large
+/// polygon): for each occluder vertex beyond the emitter's plane (`beyond`), the cone of
+/// lines from the outline through it, beyond it, where the vertex is grazed
+/// ([`cone_grazed_edges`]): traced chord by chord ([`cone_chords`]) as VE wedges
+/// ([`swath::trace_vertex_wedge`]; a soft sun's chords between points beyond the scene
+/// toward its directions). Its trace on a receiver is where the vertex's projection crosses
+/// the outline: the rounded corners of the penumbra and umbra, where the outline's EV
+/// planes through the vertex's edges end. Appended in (occluder instance, vertex, chord)
+/// order, the vertices in parallel.
+#[allow(clippy::too_many_arguments)]
+fn outline_cones(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    outline: &Outline,
+    beyond: &(dyn Fn(DVec3) -> bool + Sync),
+    light: u32,
+    eps: f64,
+    all: &mut Vec<Discontinuity>,
+    stats: &mut VisibilityStats,
+) {
+    let n = outline.at.len();
+    let reach = faces.diagonal;
+    for &i in occluders {
+        let mesh = &faces.prepared.instances[i];
+        let around = faces_around(faces, i);
+        let (found, found_stats) = (0..mesh.weld.positions.len())
+            .into_par_iter()
+            .fold(
+                || (Vec::new(), VisibilityStats::default()),
+                |(mut out, mut st), v| {
+                    let pos = mesh.weld.positions[v];
+                    let own = &around[v];
+                    if own.is_empty() || !beyond(pos) {
+                        return (out, st);
+                    }
+                    let wedges = face_wedges(faces, own, pos);
+                    st.vertices_tested += 1;
+                    let Some(grazed) = cone_grazed_edges(outline, pos, &wedges, reach, eps) else {
+                        return (out, st);
+                    };
+                    st.ve_cones += 1;
+                    st.ve_cone_edges += grazed.iter().filter(|&&g| g).count() as u64;
+                    // The cones' VEE lines are not used: no EEE swaths for these emitters.
+                    let (mut pieces, mut vee) = (Vec::new(), Vec::new());
+                    for [from, to] in cone_chords(outline, pos, &grazed, reach, eps) {
+                        st.ve_wedges += 1;
+                        swath::trace_vertex_wedge(
+                            outline.corner_for(from, pos, reach),
+                            outline.corner_for(to % n, pos, reach),
+                            (i as u32, v as u32, pos),
+                            own,
+                            &wedges,
+                            faces,
+                            eps,
+                            &mut st,
+                            &mut pieces,
+                            &mut vee,
+                        );
+                    }
+                    land_wedge_pieces(faces, pos, pieces, light, &mut st, &mut out);
+                    (out, st)
+                },
+            )
+            .reduce(
+                || (Vec::new(), VisibilityStats::default()),
+                |(mut a, mut sa), (b, sb)| {
+                    a.extend(b);
+                    sa += sb;
+                    (a, sa)
+                },
+            );
+        all.extend(found);
+        *stats += found_stats;
+    }
+}
+
 /// The VE events of emitter edge `edge`: for every occluder vertex beyond the emitter's
 /// plane (`beyond`) that some line from the edge through it grazes (the vertex test), the
 /// wedge of those lines beyond the vertex, traced as a swath ([`swath::trace_vertex_wedge`])
@@ -497,20 +799,7 @@ fn vertex_wedges(
 ) {
     for &i in occluders {
         let mesh = &faces.prepared.instances[i];
-        // The faces around each welded vertex (global ids), in face order.
-        let mut around: Vec<Vec<u32>> = vec![Vec::new(); mesh.weld.positions.len()];
-        for (f, tri) in mesh.triangles.iter().enumerate() {
-            let key = FaceRef {
-                instance: i as u32,
-                face: f as u32,
-            };
-            let Ok(g) = faces.faces.binary_search(&key) else {
-                continue;
-            };
-            for &v in tri {
-                around[v as usize].push(g as u32);
-            }
-        }
+        let around = faces_around(faces, i);
         let (found, found_stats, found_vee) = (0..mesh.weld.positions.len())
             .into_par_iter()
             .fold(
@@ -521,20 +810,7 @@ fn vertex_wedges(
                     if own.is_empty() || !beyond(pos) {
                         return (out, st, esls);
                     }
-                    let wedges: Vec<[DVec3; 2]> = own
-                        .iter()
-                        .map(|&g| {
-                            let tri = &faces.tris[g as usize];
-                            let k = (0..3)
-                                .min_by(|&x, &y| {
-                                    (tri[x] - pos)
-                                        .length_squared()
-                                        .total_cmp(&(tri[y] - pos).length_squared())
-                                })
-                                .unwrap_or(0);
-                            [tri[(k + 1) % 3], tri[(k + 2) % 3]]
-                        })
-                        .collect();
+                    let wedges = face_wedges(faces, own, pos);
                     st.vertices_tested += 1;
                     if !grazed_from_edge(pos, &wedges, edge, eps) {
                         return (out, st, esls);
@@ -553,23 +829,7 @@ fn vertex_wedges(
                         &mut pieces,
                         &mut esls,
                     );
-                    for p in pieces {
-                        // A closed surface's face turned from the lines is in its own
-                        // shadow there: no boundary to draw.
-                        let r = &faces.prepared.instances[p.receiver.instance as usize];
-                        let f = p.receiver.face as usize;
-                        if r.closed[f] && r.face_normals[f].dot(p.a.position() - pos) >= 0.0 {
-                            continue;
-                        }
-                        st.discontinuity_segments += 1;
-                        st.ve_segments += 1;
-                        out.push(Discontinuity {
-                            receiver: p.receiver,
-                            a: p.a,
-                            b: p.b,
-                            light,
-                        });
-                    }
+                    land_wedge_pieces(faces, pos, pieces, light, &mut st, &mut out);
                     (out, st, esls)
                 },
             )
@@ -585,6 +845,72 @@ fn vertex_wedges(
         all.extend(found);
         *stats += found_stats;
         vee.extend(found_vee);
+    }
+}
+
+/// The faces around each welded vertex of occluder instance `i` (global face ids, in face
+/// order).
+fn faces_around(faces: &SceneFaces, i: usize) -> Vec<Vec<u32>> {
+    let mesh = &faces.prepared.instances[i];
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); mesh.weld.positions.len()];
+    for (f, tri) in mesh.triangles.iter().enumerate() {
+        let key = FaceRef {
+            instance: i as u32,
+            face: f as u32,
+        };
+        let Ok(g) = faces.faces.binary_search(&key) else {
+            continue;
+        };
+        for &v in tri {
+            around[v as usize].push(g as u32);
+        }
+    }
+    around
+}
+
+/// The other two corners of each face around vertex `pos` (`own`: global face ids), the
+/// wedges of the vertex test ([`classify_vertex`]).
+fn face_wedges(faces: &SceneFaces, own: &[u32], pos: DVec3) -> Vec<[DVec3; 2]> {
+    own.iter()
+        .map(|&g| {
+            let tri = &faces.tris[g as usize];
+            let k = (0..3)
+                .min_by(|&x, &y| {
+                    (tri[x] - pos)
+                        .length_squared()
+                        .total_cmp(&(tri[y] - pos).length_squared())
+                })
+                .unwrap_or(0);
+            [tri[(k + 1) % 3], tri[(k + 2) % 3]]
+        })
+        .collect()
+}
+
+/// Appends a VE wedge's pieces through vertex `pos` as discontinuities of `light`.
+fn land_wedge_pieces(
+    faces: &SceneFaces,
+    pos: DVec3,
+    pieces: Vec<swath::SwathPiece>,
+    light: u32,
+    st: &mut VisibilityStats,
+    out: &mut Vec<Discontinuity>,
+) {
+    for p in pieces {
+        // A closed surface's face turned from the lines is in its own shadow there: no
+        // boundary to draw.
+        let r = &faces.prepared.instances[p.receiver.instance as usize];
+        let f = p.receiver.face as usize;
+        if r.closed[f] && r.face_normals[f].dot(p.a.position() - pos) >= 0.0 {
+            continue;
+        }
+        st.discontinuity_segments += 1;
+        st.ve_segments += 1;
+        out.push(Discontinuity {
+            receiver: p.receiver,
+            a: p.a,
+            b: p.b,
+            light,
+        });
     }
 }
 
@@ -2025,6 +2351,355 @@ mod tests {
                 assert!(tied > 0);
             }
         }
+    }
+
+    /// A box [−0.3, 0.3] × [0.4, 0.8] × [−0.3, 0.3] (instance 1, occluder only) over the
+    /// 6 × 6 ground at y = 0 (instance 0, the only receiver), and its corners (bit 1, 2, 4
+    /// of k choosing x, y, z).
+    fn box_over_ground() -> (Prepared, Vec<DVec3>) {
+        let corners: Vec<DVec3> = (0..8)
+            .map(|k| {
+                let pick = |bit: u32, lo: f64, hi: f64| if k & bit != 0 { hi } else { lo };
+                DVec3::new(pick(1, -0.3, 0.3), pick(2, 0.4, 0.8), pick(4, -0.3, 0.3))
+            })
+            .collect();
+        let p = prepared_exact(&[square(3.0, 0.0), (corners.clone(), cube_triangles())]);
+        (p, corners)
+    }
+
+    /// The VE events alone ([`outline_cones`]) of `light` over [`box_over_ground`].
+    fn box_cone_events(light: &Light) -> (Vec<Discontinuity>, VisibilityStats, Outline) {
+        let (p, _) = box_over_ground();
+        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        let e = Emitter::of(light, EPS).unwrap();
+        let outline = Outline::new(&e, true);
+        let plane_offset = e.direction.dot(e.origin);
+        let beyond = |q: DVec3| e.distant || e.direction.dot(q) - plane_offset > EPS;
+        let (mut all, mut st) = (Vec::new(), VisibilityStats::default());
+        outline_cones(&faces, &[1], &outline, &beyond, 0, EPS, &mut all, &mut st);
+        assert_eq!(st.ve_segments as usize, all.len());
+        (all, st, outline)
+    }
+
+    /// Where the line from ground point `p` back through `v` meets the outline's plane (a
+    /// distant one: its plane at unit distance), in the emitter's frame, and the ground
+    /// point `v`'s line from the nearest point of the outline's polygon lands on: the
+    /// predicted conic's point nearest `p`'s. None when the line does not run toward the
+    /// emitter.
+    fn back_to_outline(e: &Emitter, v: DVec3, p: DVec3) -> Option<(glam::DVec2, DVec3)> {
+        let (o, n) = (if e.distant { v } else { e.origin }, e.direction);
+        let plane = if e.distant { v - n } else { o };
+        let back = v - p;
+        let t = (plane - v).dot(n) / back.dot(n);
+        if !(t > 0.0) {
+            return None;
+        }
+        let x = v + back * t - plane;
+        let q = glam::DVec2::new(x.dot(e.ex), x.dot(e.ey));
+        let m = e.polygon.len();
+        let nearest = (0..m)
+            .map(|k| {
+                let (a, b) = (e.polygon[k], e.polygon[(k + 1) % m]);
+                let s = ((q - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                a + (b - a) * s
+            })
+            .min_by(|x, y| (*x - q).length().total_cmp(&(*y - q).length()))?;
+        let from = plane + e.ex * nearest.x + e.ey * nearest.y;
+        let d = v - from;
+        Some((q, v + d * (-v.y / d.y)))
+    }
+
+    /// Checks cone events on the ground against the outline of `e` projected through the
+    /// box's corners: every segment's ends and middle lie within ε of one corner's conic,
+    /// never where the lines through that corner enter the box (the vertex test), and the
+    /// top corner (0.3, 0.8, 0.3), whose lines enter the box where they run toward −x and
+    /// −z, has its conic covered over the rest of the outline (every grazed polygon
+    /// corner's line lands on a segment).
+    fn assert_on_cones(e: &Emitter, segs: &[Discontinuity]) {
+        assert!(!segs.is_empty());
+        let (_, corners) = box_over_ground();
+        let top = DVec3::new(0.3, 0.8, 0.3);
+        // The lines' direction of travel from emitter point (frame coordinates) q.
+        let travel = |v: DVec3, q: glam::DVec2| {
+            let x = e.ex * q.x + e.ey * q.y;
+            if e.distant {
+                e.direction - x
+            } else {
+                v - (e.origin + x)
+            }
+        };
+        // Blocked: into the box's corner cone (x, y, z toward its inside), or out of it.
+        let enters = |v: DVec3, d: DVec3| {
+            let inward = DVec3::new(-v.x.signum(), (0.6 - v.y).signum(), -v.z.signum());
+            let s = d * inward;
+            (s.x > 0.0 && s.y > 0.0 && s.z > 0.0) || (s.x < 0.0 && s.y < 0.0 && s.z < 0.0)
+        };
+        let angle = |q: glam::DVec2| q.y.atan2(q.x);
+        // The outline angles of the top corner's segments' ends.
+        let mut top_spans = Vec::new();
+        for d in segs {
+            assert_eq!(d.receiver.instance, 0);
+            let (a, b) = (d.a.position(), d.b.position());
+            let mut on_top = Vec::new();
+            for p in [a, b, (a + b) * 0.5] {
+                assert!(p.y.abs() < 1e-12, "{p}");
+                let (v, q, off) = corners
+                    .iter()
+                    .filter_map(|&v| {
+                        let (q, on) = back_to_outline(e, v, p)?;
+                        Some((v, q, (on - p).length()))
+                    })
+                    .min_by(|x, y| x.2.total_cmp(&y.2))
+                    .unwrap();
+                assert!(off <= EPS, "{p} is {off} from the nearest conic, of {v}");
+                // Within ε of the plane where the test changes, either side.
+                let d = travel(v, q);
+                let slack = EPS * (DVec3::new(1.0, 0.0, 1.0) * d).length();
+                let nudged = [-1.0, 1.0].map(|s| enters(v, d + DVec3::new(s, 0.0, s) * slack));
+                assert!(
+                    !(enters(v, d) && nudged[0] && nudged[1]),
+                    "{p}: the line from {q} enters the box at {v}"
+                );
+                if v == top {
+                    on_top.push(angle(q));
+                }
+            }
+            if let [x, y, _] = on_top[..] {
+                top_spans.push((x, y));
+            }
+        }
+        // The top corner's segments' angular spans, from the end of its blocked arc.
+        let m = e.polygon.len();
+        let blocked: Vec<bool> = e
+            .polygon
+            .iter()
+            .map(|&q| enters(top, travel(top, q)))
+            .collect();
+        let last = (0..m)
+            .find(|&k| blocked[k] && !blocked[(k + 1) % m])
+            .expect("a blocked arc");
+        let from = angle(e.polygon[last]);
+        let psi = |phi: f64| (phi - from).rem_euclid(std::f64::consts::TAU);
+        let mut spans: Vec<(f64, f64)> = top_spans
+            .iter()
+            .map(|&(x, y)| (psi(x).min(psi(y)), psi(x).max(psi(y))))
+            .collect();
+        spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+        for k in (0..m).filter(|&k| !blocked[k]) {
+            let want = psi(angle(e.polygon[k]));
+            assert!(
+                spans
+                    .iter()
+                    .any(|&(s, t)| s - 1e-9 <= want && want <= t + 1e-9),
+                "grazed corner {k} (ψ {want}) not covered: {spans:?}"
+            );
+        }
+        // One contiguous arc, none of it over the blocked corners.
+        let mut to = spans[0].1;
+        for &(s, t) in &spans[1..] {
+            assert!(s <= to + 1e-9, "gap at ψ {to} … {s}");
+            to = to.max(t);
+        }
+        let next_blocked = (1..=m).map(|j| (last + j) % m).find(|&k| blocked[k]);
+        let first_blocked = psi(angle(e.polygon[next_blocked.unwrap_or(last)]));
+        assert!(to <= first_blocked + 1e-9, "{to} > {first_blocked}");
+    }
+
+    /// A tilted disk of diameter ½ centred near the box's top corner (0.3, 0.8, 0.3) (off it, so
+    /// that no polygon corner lies on its faces' planes x = 0.3, z = 0.3).
+    fn tilted_disk() -> Light {
+        let d = DVec3::new(0.15, -1.0, 0.1).normalize();
+        let ex = d.cross(DVec3::Z).normalize();
+        Light {
+            direction: d,
+            x_axis: ex,
+            y_axis: ex.cross(d),
+            ..light(
+                LightKind::Disk { diameter: 0.5 },
+                DVec3::new(0.31, 2.0, 0.32),
+            )
+        }
+    }
+
+    #[test]
+    fn disk_cone_events_lie_on_its_outline_projected_through_the_box_corners() {
+        let disk = tilted_disk();
+        let e = Emitter::of(&disk, EPS).unwrap();
+        assert!(e.polygon.len() > MAX_EVENT_CORNERS);
+        let (segs, st, _) = box_cone_events(&disk);
+        assert_on_cones(&e, &segs);
+        // Traced as part of the outline's events from `edges` up, not below.
+        let (p, _) = box_over_ground();
+        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        let lights = std::slice::from_ref(&disk);
+        let (_, with) = area_boundaries(&faces, &[1], lights, AreaEvents::CornersAndEdges, EPS);
+        let (_, without) = area_boundaries(&faces, &[1], lights, AreaEvents::Corners, EPS);
+        assert_eq!(
+            (with.ve_wedges, with.ve_segments),
+            (st.ve_wedges, st.ve_segments)
+        );
+        assert_eq!((without.ve_wedges, without.ve_cones), (0, 0));
+        assert!(st.ve_cones >= 4, "{st:?}");
+    }
+
+    #[test]
+    fn soft_sun_cone_events_lie_on_its_disk_of_directions_through_the_box_corners() {
+        // A 12° sun nearly overhead: its disk of directions straddles the planes of the
+        // top corner's side faces, x = 0.3 and z = 0.3.
+        let sun = Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: 12f64.to_radians(),
+            },
+            direction: DVec3::new(0.05, -1.0, 0.04).normalize(),
+            ..light(LightKind::Directional, DVec3::ZERO)
+        };
+        let e = Emitter::of(&sun, EPS).unwrap();
+        assert!(e.distant && e.polygon.len() > MAX_EVENT_CORNERS);
+        let (segs, st, _) = box_cone_events(&sun);
+        assert_on_cones(&e, &segs);
+        assert!(st.ve_cones >= 4, "{st:?}");
+    }
+
+    /// A vertex at `v` with a fan of `k` ≥ 4 faces round it (ring corners at jittered angles,
+    /// less than a half-turn apart, random radii and heights, so that its faces are often
+    /// steep: their planes cross the emitter; `open`: one face left out).
+    fn random_fan(
+        v: DVec3,
+        k: usize,
+        open: bool,
+        rand: &mut impl FnMut() -> f64,
+    ) -> Vec<[DVec3; 2]> {
+        let ring: Vec<DVec3> = (0..k)
+            .map(|j| {
+                let t = std::f64::consts::TAU * (j as f64 + 0.2 * rand()) / k as f64;
+                let r = 0.1 + 0.1 * (rand() + 1.0);
+                v + DVec3::new(r * t.cos(), 0.5 * rand(), r * t.sin())
+            })
+            .collect();
+        (0..k - usize::from(open))
+            .map(|j| [ring[j], ring[(j + 1) % k]])
+            .collect()
+    }
+
+    #[test]
+    fn cone_arcs_are_the_edges_the_vertex_test_grazes_and_chords_cover_them_once() {
+        let sun = |deg: f64| Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: deg.to_radians(),
+            },
+            direction: DVec3::new(0.8, -1.0, 0.3).normalize(),
+            ..light(LightKind::Directional, DVec3::ZERO)
+        };
+        // A merged emissive polygon of 12 corners, not convex.
+        let star = Light {
+            kind: LightKind::Polygon,
+            polygon: (0..12)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / 12.0;
+                    let r = if k % 2 == 0 { 0.5 } else { 0.3 };
+                    DVec3::new(r * t.cos(), 2.0, -r * t.sin())
+                })
+                .collect(),
+            ..light(LightKind::Polygon, DVec3::new(0.0, 2.0, 0.0))
+        };
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let reach = 10.0;
+        // (light, regular, whether its cones are often partial, often merged)
+        for (l, regular, partial_too, merged_too) in [
+            (tilted_disk(), true, true, false),
+            (sun(12.0), true, true, false),
+            (sun(0.5), true, false, true),
+            (star, false, true, false),
+        ] {
+            let e = Emitter::of(&l, EPS).unwrap();
+            let outline = Outline::new(&e, regular);
+            let n = outline.at.len();
+            let (mut partial, mut merged) = (0, 0);
+            for trial in 0..300 {
+                let v = DVec3::new(0.4 * rand(), 1.0 + 0.4 * rand(), 0.4 * rand());
+                let wedges = random_fan(v, 4 + trial % 5, trial % 3 == 0, &mut rand);
+                let brute: Vec<bool> = (0..n)
+                    .map(|k| {
+                        let edge = (
+                            outline.corner_for(k, v, reach),
+                            outline.corner_for((k + 1) % n, v, reach),
+                        );
+                        grazed_from_edge(v, &wedges, edge, EPS)
+                    })
+                    .collect();
+                let got = cone_grazed_edges(&outline, v, &wedges, reach, EPS);
+                let grazed = got.clone().unwrap_or_else(|| vec![false; n]);
+                assert_eq!(grazed, brute, "{v} {wedges:?} (n = {n})");
+                assert_eq!(got.is_none(), !brute.contains(&true));
+                let count = brute.iter().filter(|&&g| g).count();
+                partial += usize::from(count > 0 && count < n);
+                let Some(grazed) = got else {
+                    continue;
+                };
+                // The chords cover the grazed edges exactly once, each within ε/2.
+                let chords = cone_chords(&outline, v, &grazed, reach, EPS);
+                let mut hits = vec![0; n];
+                for &[from, to] in &chords {
+                    let len = (to + n - from) % n;
+                    let len = if len == 0 { n } else { len };
+                    assert!(len <= (n / 4).max(1), "{from} → {to} of {n}");
+                    let (a, b) = (
+                        outline.corner_for(from, v, reach),
+                        outline.corner_for(to, v, reach),
+                    );
+                    for j in 0..len {
+                        hits[(from + j) % n] += 1;
+                        let p = outline.corner_for((from + j) % n, v, reach);
+                        let far = reach / (p - v).length();
+                        let scale = if outline.distant { far } else { far.max(1.0) };
+                        assert!(distance_to_segment(p, a, b) * scale <= 0.5 * EPS);
+                    }
+                }
+                let want: Vec<i32> = grazed.iter().map(|&g| i32::from(g)).collect();
+                assert_eq!(hits, want);
+                assert!(chords.len() <= count);
+                merged += usize::from(chords.len() < count);
+            }
+            // Partly grazed cones (not from the half-degree sun: its planes seldom cross it),
+            // and chords of several edges where the polygon is finer than ε from the vertex
+            // (the half-degree sun's 223-gon over 10 units).
+            assert!(!partial_too || partial > 30, "{partial} (n = {n})");
+            assert!(!merged_too || merged > 30, "{merged} (n = {n})");
+        }
+    }
+
+    #[test]
+    fn box_cones_trace_at_most_their_grazed_arcs_edges() {
+        let disk = tilted_disk();
+        let (_, st, outline) = box_cone_events(&disk);
+        let (_, corners) = box_over_ground();
+        let n = outline.at.len() as u64;
+        // The grazed edges of each box corner by brute force: the cones' arcs hold them.
+        let (p, _) = box_over_ground();
+        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        let around = faces_around(&faces, 1);
+        let mut grazed = 0;
+        for (v, own) in around.iter().enumerate() {
+            let pos = p.instances[1].weld.positions[v];
+            assert!(corners.contains(&pos));
+            let wedges = face_wedges(&faces, own, pos);
+            grazed += (0..n as usize)
+                .filter(|&k| {
+                    let edge = (outline.at[k], outline.at[(k + 1) % n as usize]);
+                    grazed_from_edge(pos, &wedges, edge, EPS)
+                })
+                .count() as u64;
+        }
+        assert_eq!(st.vertices_tested, 8);
+        assert_eq!(st.ve_cone_edges, grazed, "{st:?}");
+        assert!(st.ve_wedges <= grazed && grazed < 8 * n, "{st:?}");
+        assert!(st.ve_cones >= 4 && st.ve_cones < 8, "{st:?}");
     }
 
     /// The VE wedges of the unit square emitter at height 2 (corners (±½, 2, ±½)), each

@@ -149,6 +149,12 @@ pub struct VisibilityStats {
     pub ve_wedges: u64,
     /// Discontinuity segments from VE wedges (also in `discontinuity_segments`).
     pub ve_segments: u64,
+    /// Occluder vertices whose cone of lines from a smooth outline (a disk's, a soft sun's,
+    /// a large polygon's) is traced: grazed from some arc of it ([`area`]).
+    pub ve_cones: u64,
+    /// The outline's edges on those grazed arcs, which the cones' VE wedges (in
+    /// `ve_wedges`, chords of several edges where they are within ε/2) stand for.
+    pub ve_cone_edges: u64,
     /// EEE candidates traced: an emitter edge and a pair of occluder edges named by a VEE
     /// line of the EV swaths or VE wedges ([`area`]).
     pub eee_candidates: u64,
@@ -200,6 +206,8 @@ impl AddAssign for VisibilityStats {
         self.emitter_edges += o.emitter_edges;
         self.vertices_tested += o.vertices_tested;
         self.ve_wedges += o.ve_wedges;
+        self.ve_cones += o.ve_cones;
+        self.ve_cone_edges += o.ve_cone_edges;
         self.ve_segments += o.ve_segments;
         self.eee_candidates += o.eee_candidates;
         self.eee_swaths += o.eee_swaths;

@@ -311,8 +311,9 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     assert_eq!(no, ni);
 
     // A disk (the fixture's light made an EXT_lights_area disk, a 100-odd-gon) and a 2° soft
-    // sun over the fixture's box: their penumbra and umbra outlines alone (each box edge
-    // traced from its two extremal corners, no VE wedges), valid, crack-free, deterministic
+    // sun over the fixture's box: their penumbra and umbra outlines (each box edge traced
+    // from its two extremal corners) and the cones through the box's corners (VE wedges
+    // over the outline's grazed arcs only, no EEE swaths), valid, crack-free, deterministic
     // and accurate.
     let (mut j, bin) = crate::bad_input::split_glb(&std::fs::read(&path).unwrap());
     j["extensions"]["EXT_lights_area"]["lights"][0] =
@@ -372,7 +373,18 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
             v.discontinuity_segments > 0 && v.swaths > 0,
             "{name}: {v:?}"
         );
-        assert_eq!((v.emitter_edges, v.ve_wedges, v.eee_candidates), (0, 0, 0));
+        assert_eq!((v.emitter_edges, v.eee_candidates), (0, 0), "{name}: {v:?}");
+        // The cones of the vertices some line from the outline grazes (the box's corners,
+        // the ground's border), not the ground's flat inside, each traced over its grazed
+        // arcs' edges at most.
+        assert!(
+            v.ve_cones > 0 && v.ve_cones < v.vertices_tested && v.ve_segments > 0,
+            "{name}: {v:?}"
+        );
+        assert!(
+            v.ve_wedges > 0 && v.ve_wedges <= v.ve_cone_edges,
+            "{name}: {v:?}"
+        );
         let (err, _) = mean_error(input, &opts, 2000, 256);
         assert!(err <= 0.04, "{name}: mean error {err}");
     }
