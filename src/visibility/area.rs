@@ -29,14 +29,14 @@
 //! range is cut in closed form where the line passes an end of either edge (VEE lines),
 //! where either edge's silhouette status changes (e(t) crosses one of its faces' planes) and
 //! at the emitter's corners; inside, the line is sampled on a grid and once between each
-//! two consecutive E4 events of the edges of the faces its lines sweep (the t where it
-//! crosses a third edge: a quadratic), so no blocker or landing face is stepped over, and
-//! bisected where its fat-ray validity (both edges met, unoccluded from the emitter) or its
-//! landing face changes; pieces end on receiver edges at canonical edge points and on E4
-//! lines (a third, occluder edge) exactly where the family meets that edge; the landing
-//! points are joined by chords within ε/2 of the conic. The swept region reaches as far as
-//! the farthest landing of the grid's lines: a blocker beyond that (in front of a receiver
-//! farther than every sampled landing) is found only if the grid or bisection meets it.
+//! two consecutive E4 events (the t where it crosses a third edge: a quadratic) of the edges
+//! of the faces its lines sweep until they leave the scene's box, those not hidden behind
+//! the first face the line meets beyond the farther edge, so no blocker or landing face is
+//! stepped over, however far or narrow; it is bisected where its fat-ray validity (both
+//! edges met, unoccluded from the emitter) or its landing face changes; pieces end on
+//! receiver edges at canonical edge points and on E4 lines (a third, occluder edge) exactly
+//! where the family meets that edge; the landing points are joined by chords within ε/2 of
+//! the conic.
 //!
 //! Across such a surface the irradiance of the emitter changes its derivative, so the
 //! segments go to the receivers tagged with the area light: the faces are split along them,
@@ -752,8 +752,8 @@ struct Eee<'a> {
     eps: f64,
 }
 
-/// Initial samples per piece of the emitter edge between structural cuts: features of the
-/// family narrower than this (a thin blocker in the middle of a swath) can be missed.
+/// Initial samples per piece of the emitter edge between structural cuts, where the conic's
+/// chords start (narrower features are found by the samples between E4 events).
 const EEE_SAMPLES: usize = 16;
 /// Deepest bisection of a sample interval.
 const EEE_MAX_DEPTH: u32 = 48;
@@ -859,25 +859,18 @@ impl<'a> Eee<'a> {
         )
     }
 
+    /// What the line at t does.
     fn state(&self, t: f64) -> LineState {
-        self.state_reach(t).0
-    }
-
-    /// What the line at t does, and how far it reaches past the emitter where it meets the
-    /// first face beyond the farther edge, in units of the farther edge's distance (None:
-    /// it meets none, or is off or blocked).
-    fn state_reach(&self, t: f64) -> (LineState, Option<f64>) {
         let Some((l, c)) = self.cast_at(t) else {
-            return (LineState::Off, None);
+            return LineState::Off;
         };
         // Unoccluded from the emitter to the farther edge, meeting both (an ESL's test).
         if !self.natives.iter().all(|n| c.met(n, self.faces)) {
-            return (LineState::Blocked, None);
+            return LineState::Blocked;
         }
         let Some(hit) = self.first_hit_beyond(&l) else {
-            return (LineState::Unlanded, None);
+            return LineState::Unlanded;
         };
-        let reach = Some(hit.t / l.lambda[0].max(l.lambda[1]));
         let g = hit.prim as usize;
         let r = self.faces.faces[g];
         let mesh = &self.faces.prepared.instances[r.instance as usize];
@@ -885,9 +878,9 @@ impl<'a> Eee<'a> {
         let away =
             mesh.closed[r.face as usize] && mesh.face_normals[r.face as usize].dot(l.dir) >= 0.0;
         if self.faces.is_receiver[g] && !away {
-            (LineState::Lands(g as u32), reach)
+            LineState::Lands(g as u32)
         } else {
-            (LineState::Unlanded, reach)
+            LineState::Unlanded
         }
     }
 
@@ -1128,31 +1121,60 @@ impl<'a> Eee<'a> {
             .collect()
     }
 
+    /// The region the family's lines sweep from the emitter edge's piece between lines `l0`
+    /// and `l1` until they leave the scene's box (None: the whole scene). The line at t is
+    /// e(t) + s (f(t) − e(t)), f(t) its point on the farther edge: e(t) and f(t) move along
+    /// segments (f's parameter is a ratio of affine functions of t, monotone in the piece), so
+    /// its point at any s lies in the hull of the four points (1 − s) eᵢ + s fⱼ of the piece's
+    /// ends. Each of them crosses the plane ⊥ the emitter's direction beyond the scene's box
+    /// at some s (every fⱼ is farther along that direction than every eᵢ, or the region is
+    /// the whole scene); at the largest such s all four are beyond it, and so is every line.
+    fn swept_region(&self, l0: &FamilyLine, l1: &FamilyLine) -> Option<Hull> {
+        let f = usize::from(l0.lambda[1] > l0.lambda[0]);
+        let far = |l: &FamilyLine| l.x + l.dir * l.lambda[f];
+        let ends = [l0.x, l1.x];
+        let box_ = self.faces.bvh.bounds();
+        let beyond = self.away.dot(box_.center()) + self.away.abs().dot(box_.extent() * 0.5);
+        let mut reach = 1.0f64;
+        for p in [far(l0), far(l1)] {
+            for x in ends {
+                let rise = self.away.dot(p - x);
+                if !(rise > 0.0) {
+                    return None;
+                }
+                reach = reach.max((beyond - self.away.dot(x)) / rise);
+            }
+        }
+        if !reach.is_finite() {
+            return None;
+        }
+        let mut pts = ends.to_vec();
+        for p in [far(l0), far(l1)] {
+            for x in ends {
+                pts.push(x + (p - x) * reach);
+            }
+        }
+        Some(Hull::of(&pts, self.eps))
+    }
+
     /// The E4 events of piece `lo`–`hi` in closed form, sorted: the t where the family's line
-    /// crosses an edge of a face in the region its lines sweep from the emitter to `reach`
-    /// times the farther edge's distance (the hull of the emitter's piece and the farther
-    /// edge's part scaled out from it). The planes through e(t) and each edge have normals
-    /// n(t) = (a − e(t)) × (b − e(t)), affine in t; the line (in the first two) meets the
-    /// third edge's line where the three are dependent: det[n₁, n₂, n₃] = 0, a quadratic (the
-    /// t² parts are all ⊥ the emitter edge, so the t³ term vanishes). Kept where it meets the
-    /// edge within it (ε slack), beyond the emitter and within the reach.
-    fn third_edge_events(&self, lo: f64, hi: f64, reach: f64) -> Vec<f64> {
+    /// crosses an edge of a face in the region its lines sweep within the scene
+    /// ([`Eee::swept_region`]), before the farther edge (a blocker's) or before the first face
+    /// the line meets beyond it (a landing face's, or a blocker's in front of one): a crossing
+    /// hidden behind that face changes nothing. The planes through e(t) and each edge have
+    /// normals n(t) = (a − e(t)) × (b − e(t)), affine in t; the line (in the first two) meets
+    /// the third edge's line where the three are dependent: det[n₁, n₂, n₃] = 0, a quadratic
+    /// (the t² parts are all ⊥ the emitter edge, so the t³ term vanishes). Kept where it meets
+    /// the edge within it (ε slack), beyond the emitter, and is not hidden by more than ε.
+    fn third_edge_events(&self, lo: f64, hi: f64) -> Vec<f64> {
         let nudge = 1e-9 * (hi - lo);
         let (Some(l0), Some(l1)) = (self.line(lo + nudge), self.line(hi - nudge)) else {
             return Vec::new();
         };
-        let f = usize::from(l0.lambda[1] > l0.lambda[0]);
-        let far = |l: &FamilyLine| l.x + l.dir * l.lambda[f];
-        let mut pts = vec![l0.x, l1.x];
-        for p in [far(&l0), far(&l1)] {
-            for x in [l0.x, l1.x] {
-                pts.push(x + (p - x) * reach);
-            }
-        }
-        let region = Hull::of(&pts, self.eps);
+        let region = self.swept_region(&l0, &l1);
         let mut thirds: Vec<[DVec3; 2]> = Vec::new();
         self.faces.bvh.query_where(
-            |b| region.overlaps(b),
+            |b| region.as_ref().is_none_or(|r| r.overlaps(b)),
             |g| {
                 let tri = &self.faces.tris[g as usize];
                 thirds.extend((0..3).map(|k| {
@@ -1204,11 +1226,19 @@ impl<'a> Eee<'a> {
                 let Some((lambda, u)) = closest_on_lines(l.x, l.dir, third) else {
                     continue;
                 };
-                if lambda > 0.0
-                    && lambda <= reach * l.lambda[f] + self.eps
-                    && u >= -slack
-                    && u <= 1.0 + slack
-                {
+                if !(lambda > 0.0 && u >= -slack && u <= 1.0 + slack) {
+                    continue;
+                }
+                // Beyond the farther edge, a crossing behind the first face the line meets
+                // there: that face is met on both sides of t, the state does not change.
+                let far = l.lambda[0].max(l.lambda[1]);
+                let hidden = lambda > far + 2.0 * self.eps
+                    && self.faces.bvh.any_hit(
+                        &Ray::new(l.x, l.dir),
+                        far + self.eps,
+                        lambda - self.eps,
+                    );
+                if !hidden {
                     ts.push(t);
                 }
             }
@@ -1541,22 +1571,20 @@ fn trace_eee(
         let nudge = 1e-9 * (hi - lo);
         let sample = |t: f64| {
             let t = t.clamp(lo + nudge, hi - nudge);
-            let (state, reach) = eee.state_reach(t);
-            (Sample { t, state }, reach)
+            Sample {
+                t,
+                state: eee.state(t),
+            }
         };
-        let mut grid: Vec<Sample> = Vec::with_capacity(2 * EEE_SAMPLES);
-        let mut reach = 1.0f64;
-        for i in 0..=EEE_SAMPLES {
-            let (s, r) = sample(lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64);
-            reach = reach.max(r.unwrap_or(1.0));
-            grid.push(s);
-        }
+        let mut grid: Vec<Sample> = (0..=EEE_SAMPLES)
+            .map(|i| sample(lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64))
+            .collect();
         // The state changes only at E4 events (the line crossing a third edge), so one
         // sample between each two consecutive ones sees every blocker and landing face, however
         // narrow; the bisection then finds the change between samples that differ.
-        let events = eee.third_edge_events(lo, hi, reach);
+        let events = eee.third_edge_events(lo, hi);
         let bounds: Vec<f64> = [lo].into_iter().chain(events).chain([hi]).collect();
-        grid.extend(bounds.windows(2).map(|w| sample(0.5 * (w[0] + w[1])).0));
+        grid.extend(bounds.windows(2).map(|w| sample(0.5 * (w[0] + w[1]))));
         grid.sort_by(|a, b| a.t.total_cmp(&b.t));
         grid.dedup_by(|a, b| a.t == b.t);
         let mut samples: Vec<Sample> = Vec::with_capacity(4 * grid.len());
@@ -2753,6 +2781,113 @@ mod tests {
                 .map(|x| (x - e4).length())
                 .fold(f64::MAX, f64::min);
             assert!(nearest <= 1e-9, "E4 end {nearest} from {e4}");
+        }
+    }
+
+    /// A horizontal rectangle x ∈ [x0, x1], z ∈ [−10, 10] at height y, as two triangles.
+    fn x_band(x0: f64, x1: f64, y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        (
+            vec![
+                DVec3::new(x0, y, -10.0),
+                DVec3::new(x1, y, -10.0),
+                DVec3::new(x1, y, 10.0),
+                DVec3::new(x0, y, 10.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+    }
+
+    /// Where the line from e(t) meeting `E1` and `E2` crosses height y (independent of the
+    /// tracer).
+    fn skew_crossing(t: f64, y: f64) -> DVec3 {
+        let x = X0 + (X1 - X0) * t;
+        at_height(x, family_dir(x, E1, E2), y)
+    }
+
+    /// The skew sheets' swath over plates at height 0.4 (occluders, not receivers) with a slot
+    /// over t ∈ `slot` (fractions of its range), and a strip at height `strip_y` under the slot
+    /// over t ∈ `strip`: the trace and the absolute t of the slot's and the strip's ends.
+    fn slot_trace(
+        slot: [f64; 2],
+        strip: [f64; 2],
+        strip_y: f64,
+    ) -> (Vec<Discontinuity>, VisibilityStats, [f64; 4]) {
+        let range = predicted_range();
+        let at = |k: f64| range.0 + (range.1 - range.0) * k;
+        let (s0, s1, b0, b1) = (at(slot[0]), at(slot[1]), at(strip[0]), at(strip[1]));
+        // The lines' crossings move towards −x with t at both heights: the x bands below
+        // are the slot and the strip.
+        for y in [0.4, strip_y] {
+            let x: Vec<f64> = (0..=100)
+                .map(|i| skew_crossing(at(i as f64 / 100.0), y).x)
+                .collect();
+            assert!(x.windows(2).all(|w| w[0] > w[1]), "{y}: {x:?}");
+        }
+        let x = |t: f64, y: f64| skew_crossing(t, y).x;
+        let extra = [
+            x_band(x(s0, 0.4), 10.0, 0.4),
+            x_band(-10.0, x(s1, 0.4), 0.4),
+            x_band(x(b1, strip_y), x(b0, strip_y), strip_y),
+        ];
+        let (segs, st) = eee_trace(&extra);
+        (segs, st, [s0, s1, b0, b1])
+    }
+
+    /// The slot's trace: on the conic, only through the slot and not under the strip (t in
+    /// [s0, b0] ∪ [b1, s1], to the dense polyline's resolution), ended by the E4 lines at all
+    /// four.
+    fn assert_slot_trace(segs: &[Discontinuity], st: &VisibilityStats, [s0, s1, b0, b1]: [f64; 4]) {
+        let range = predicted_range();
+        assert_eq!((st.eee_swaths, st.e4_lines), (1, 4), "{st:?}");
+        let tol = 1e-4;
+        for d in segs {
+            let (p, q) = (d.a.position(), d.b.position());
+            for x in [p, q, (p + q) * 0.5] {
+                let (off, t) = off_trace(x, range);
+                assert!(off <= EEE_EPS, "{x}: {off}");
+                assert!(
+                    (t >= s0 - tol && t <= b0 + tol) || (t >= b1 - tol && t <= s1 + tol),
+                    "{x}: t {t} outside [{s0}, {b0}] ∪ [{b1}, {s1}]"
+                );
+            }
+        }
+        for t in [s0, b0, b1, s1] {
+            let e4 = predicted(t).2;
+            let nearest = nearest_end(segs, e4);
+            assert!(nearest <= 1e-9, "E4 end {nearest} from {e4} (t {t})");
+        }
+    }
+
+    #[test]
+    fn eee_trace_is_cut_by_a_narrow_blocker_below_every_sampled_landing() {
+        // Only through the slot, between grid samples 5 and 6 of 16, do the lines reach the
+        // ground (beyond every grid line's landing on the plates). The strip under it, a
+        // sixth of a grid step wide and clear of the samples the slot's ends are bisected
+        // with, hides the ground over part of it: the trace through the slot has a gap
+        // there, ended by the strip's E4 lines, as well as the slot's.
+        let (segs, st, ends) =
+            slot_trace([5.2 / 16.0, 5.8 / 16.0], [5.58 / 16.0, 5.67 / 16.0], 0.1);
+        assert_slot_trace(&segs, &st, ends);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+
+        /// Wherever the slot (narrower than a grid step) and the strip under it are, and at
+        /// whatever height the strip is, the trace is cut by both.
+        #[test]
+        fn eee_trace_is_cut_by_any_narrow_strip_under_a_narrow_slot(
+            start in 0.3f64..15.0,
+            width in 0.2f64..0.95,
+            strip in (0.05f64..0.75, 0.1f64..0.9),
+            strip_y in 0.02f64..0.35,
+        ) {
+            let slot = [start / 16.0, (start + width) / 16.0];
+            // The strip's ends as fractions of the slot, clear of its ends.
+            let (a, b) = (strip.0, strip.0 + (0.95 - strip.0) * strip.1);
+            let at = |k: f64| slot[0] + (slot[1] - slot[0]) * k;
+            let (segs, st, ends) = slot_trace(slot, [at(a), at(b)], strip_y);
+            assert_slot_trace(&segs, &st, ends);
         }
     }
 
