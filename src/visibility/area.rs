@@ -845,11 +845,6 @@ impl<'a> Eee<'a> {
         Some((l, fatray::cast(self.faces, &ray).0))
     }
 
-    /// The first face the line meets beyond the farther edge (global id).
-    fn first_beyond(&self, l: &FamilyLine) -> Option<u32> {
-        self.first_hit_beyond(l).map(|h| h.prim)
-    }
-
     fn first_hit_beyond(&self, l: &FamilyLine) -> Option<crate::accel::Hit> {
         let far = l.lambda[0].max(l.lambda[1]);
         self.faces.bvh.closest_hit(
@@ -1011,11 +1006,12 @@ impl<'a> Eee<'a> {
 
     /// The exact E4 line near the change from landing (at `t_in`) to blocked or landing on
     /// an occluder (at `t_out`): the t where the family's line meets the line of a third
-    /// edge, one the cast at `t_in` met besides the natives or one of the face hit at
-    /// `t_out`, within the segment. Searched outward from `t_out` past `t_in` (the fat
-    /// line is blocked only once ε inside, so the exact line is on the landing side) in
-    /// doubling steps until one lands 8ε from `t_in`'s point, then bisected; kept if it lands
-    /// within 8ε. The nearest such t, if any.
+    /// edge, one the cast at `t_in` met besides the natives or one of the face hit beyond the
+    /// farther edge at `t_out`, within the segment. Searched outward from
+    /// one step past `t_out` (the hit tests take a face a hair beyond its edges) past `t_in`
+    /// (the fat line is blocked only once ε inside, so the exact line is on the landing side)
+    /// in doubling steps until one lands 8ε from `t_in`'s point, then bisected; kept if it
+    /// lands within 8ε. The nearest such t, if any.
     fn e4_exact(&self, t_in: f64, t_out: f64, g: u32) -> Option<f64> {
         let (_, c) = self.cast_at(t_in)?;
         let mut thirds: Vec<[DVec3; 2]> = Vec::new();
@@ -1029,8 +1025,8 @@ impl<'a> Eee<'a> {
                 thirds.push(v.map(|w| mesh.weld.positions[w as usize]));
             }
         }
-        if let Some(h) = self.line(t_out).and_then(|l| self.first_beyond(&l)) {
-            let tri = self.faces.tris[h as usize];
+        if let Some(h) = self.line(t_out).and_then(|l| self.first_hit_beyond(&l)) {
+            let tri = self.faces.tris[h.prim as usize];
             thirds.extend((0..3).map(|k| [tri[k], tri[(k + 1) % 3]]));
         }
         let p_in = self.point_on(t_in, g)?;
@@ -1041,18 +1037,21 @@ impl<'a> Eee<'a> {
         let side = (t_in - t_out).signum();
         let h = (t_in - t_out).abs();
         let mut best: Option<f64> = None;
+        // The hit tests take a face a hair beyond its edges, so the root may lie just past
+        // t_out: the search starts one step beyond it.
+        let start = (t_out - side * h).clamp(0.0, 1.0);
         for third in thirds {
-            let Some(g_out) = meet(t_out, third) else {
+            let Some(g_out) = meet(start, third) else {
                 continue;
             };
-            let (mut near, mut far) = (t_out, t_out);
+            let (mut near, mut far) = (start, start);
             let mut found = false;
             let within = |t: f64| {
                 self.point_on(t, g)
                     .is_some_and(|p| (p - p_in).length() <= 8.0 * self.eps)
             };
             for k in 0..60 {
-                let t = t_out + side * h * 2f64.powi(k);
+                let t = start + side * h * 2f64.powi(k);
                 if !(0.0..=1.0).contains(&t) {
                     break;
                 }
@@ -2867,6 +2866,13 @@ mod tests {
         // there, ended by the strip's E4 lines, as well as the slot's.
         let (segs, st, ends) =
             slot_trace([5.2 / 16.0, 5.8 / 16.0], [5.58 / 16.0, 5.67 / 16.0], 0.1);
+        assert_slot_trace(&segs, &st, ends);
+        // A case the property test found: the ray test hits the plate a hair (4e-9) past the
+        // slot's far end, so the last sample on the plate is still short of the E4 line.
+        let slot = [3.7246032125172706 / 16.0, 4.257157821325567 / 16.0];
+        let at = |k: f64| slot[0] + (slot[1] - slot[0]) * k;
+        let (segs, st, ends) =
+            slot_trace(slot, [at(0.6931736681001647), at(0.8056640008335071)], 0.02);
         assert_slot_trace(&segs, &st, ends);
     }
 
