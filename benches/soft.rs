@@ -227,6 +227,9 @@ fn main() {
                 "evaluations": stats.refine.evaluations, "refine_depth": stats.refine.depth,
                 "event_segments": stats.visibility.discontinuity_segments,
                 "ve_segments": stats.visibility.ve_segments,
+                "eee_swaths": stats.visibility.eee_swaths,
+                "eee_segments": stats.visibility.eee_segments,
+                "e4_lines": stats.visibility.e4_lines,
                 "mean_abs_error": err, "lights": bake.lights.len()});
             if json {
                 println!("{row}");
