@@ -25,7 +25,7 @@ use crate::scene::{Instance, Light, Scene};
 use crate::visibility::{self, Discontinuity, FaceRef, SceneFaces, TracePoint, VisibilityStats};
 use crate::Progress;
 
-use super::refine::{self, RefineMesh, RefineOptions, RefineStats};
+use super::refine::{self, ReceivingSide, RefineMesh, RefineOptions, RefineStats};
 use super::soft::SoftShader;
 
 #[derive(Debug, Clone, Copy, Default, Serialize)]
@@ -285,7 +285,9 @@ pub fn bake_analytic(
         discs.extend(events);
         vstats += estats;
     }
-    if lights.iter().any(|l| !l.kind.is_area()) {
+    // Intersection and contact lines: the value jumps across them for every kind of light
+    // (under a box resting on the floor: dark; beside it: lit).
+    if !lights.is_empty() {
         let (pierced, pstats) = visibility::intersection_boundaries(&faces, tolerance.eps);
         discs.extend(pierced);
         vstats += pstats;
@@ -375,6 +377,8 @@ struct FacePieces {
     /// Per output triangle, per light: the hard light's value over the whole triangle (f32
     /// bits), `u32::MAX` for area lights.
     values: Vec<u32>,
+    /// Output edges on intersection or contact lines, by their ends' keys.
+    cuts: Vec<[PointKey; 2]>,
     rstats: RefacetStats,
     split: bool,
     failed: bool,
@@ -421,7 +425,22 @@ fn bake_instance(
     // Soft lights refine the triangles afterwards; they need each triangle's receiving side.
     let soft_lights: Vec<usize> = (0..n_lights).filter(|&l| shaders.soft.is_soft(l)).collect();
     let refining = !soft_lights.is_empty();
-    let mut tri_faces: Vec<(glam::DVec3, bool)> = Vec::new();
+    let mut tri_faces: Vec<ReceivingSide> = Vec::new();
+    // Soft lights are shaded per vertex, so where an intersection or contact line runs
+    // through a face, its vertices are split apart (see `split_at_cuts`); hard lights
+    // decide each triangle at its centroid, and their values already split them.
+    let first_face = |face| FaceRef {
+        instance: index as u32,
+        face,
+    };
+    let cutting = refining
+        && by_face
+            .range(first_face(0)..=first_face(u32::MAX))
+            .any(|(_, ds)| ds.iter().any(|d| d.light == visibility::INTERSECTION));
+    // When cutting: per vertex its point key, per triangle its face, the cut edges' keys.
+    let mut vertex_keys: Vec<PointKey> = Vec::new();
+    let mut triangle_face: Vec<u32> = Vec::new();
+    let mut cut_keys: Vec<[PointKey; 2]> = Vec::new();
 
     // Faces are split and shaded in parallel, a chunk at a time; their pieces are merged in
     // face order, so vertex ids do not depend on the thread count.
@@ -440,6 +459,9 @@ fn bake_instance(
             rstats += face.rstats;
             faces_split += face.split as u64;
             failed += face.failed as u64;
+            if cutting {
+                cut_keys.extend_from_slice(&face.cuts);
+            }
             for (t, (recipe, keys)) in face.triangles.into_iter().enumerate() {
                 let tri_values = &face.values[t * n_lights..(t + 1) * n_lights];
                 let set = match value_set_of.get(tri_values) {
@@ -459,17 +481,50 @@ fn bake_instance(
                         recipes.push(recipe[c]);
                         vertex_face.push(f as u32);
                         vertex_values.push(set);
+                        if cutting {
+                            vertex_keys.push(keys[c]);
+                        }
                     }
                     ids[c] = id;
                 }
                 triangles.push(ids);
                 if refining {
-                    tri_faces.push(receiving_side(instance, mesh, f));
+                    let (normal, oriented) = receiving_side(instance, mesh, f);
+                    tri_faces.push(ReceivingSide {
+                        normal,
+                        oriented,
+                        region: 0,
+                    });
+                }
+                if cutting {
+                    triangle_face.push(f as u32);
                 }
             }
         }
     }
     drop(index_of);
+    // Per vertex split at a cut (each copy): the point it is shaded next to, inside the
+    // first triangle of its region that holds it.
+    let mut shade_toward: FastMap<u32, DVec3> = fast_map(0);
+    if cutting {
+        let (regions, inside) = split_at_cuts(&mut triangles, &vertex_keys, &cut_keys, |v, t| {
+            let id = recipes.len() as u32;
+            recipes.push(recipes[v as usize]);
+            vertex_face.push(triangle_face[t]);
+            vertex_values.push(vertex_values[v as usize]);
+            id
+        });
+        for (side, region) in tri_faces.iter_mut().zip(regions) {
+            side.region = region;
+        }
+        for (v, t) in inside {
+            let corners = triangles[t].map(|c| {
+                crate::reference::subdivide::eval(&instance.positions, &recipes[c as usize])
+            });
+            shade_toward.insert(v, (corners[0] + corners[1] + corners[2]) / 3.0);
+        }
+    }
+    drop((vertex_keys, triangle_face, cut_keys));
 
     // Each output vertex's values: the hard lights' from its triangle, area lights sampled
     // at the vertex (in parallel; seeded by vertex id, so independent of the thread count).
@@ -483,12 +538,14 @@ fn bake_instance(
             oriented,
         };
         // Soft lights: the value of the face's interior next to the vertex (see
-        // `refine::inset`), not of the point on its edge.
-        let centroid = instance.triangles[f]
-            .iter()
-            .map(|&c| instance.positions[c as usize])
-            .sum::<DVec3>()
-            / 3.0;
+        // `refine::inset`), not of the point on its edge; at a cut, of its own side's.
+        let centroid = shade_toward.get(&(v as u32)).copied().unwrap_or_else(|| {
+            instance.triangles[f]
+                .iter()
+                .map(|&c| instance.positions[c as usize])
+                .sum::<DVec3>()
+                / 3.0
+        });
         let inner = ReceiverPoint {
             position: refine::inset(p.position, centroid, shaders.refine.inset),
             ..p
@@ -619,6 +676,97 @@ fn bake_instance(
         failed,
         refined,
     )
+}
+
+/// Splits an instance's output vertices where intersection or contact lines run (`cuts`:
+/// output edges by their ends' keys; `keys`: per vertex its key). The triangles fall into
+/// regions connected through edges that are not on a line (edges by their ends' keys, so
+/// a hard shadow's duplicated vertices do not separate them), and a vertex held by several
+/// regions gets a copy per region after the first (`copy(vertex, triangle)` makes one and
+/// returns its id), so that each side of the line interpolates its own values. Returns per
+/// triangle its region (numbered in triangle order), and per vertex held by several
+/// regions, each copy with the first triangle of its region that holds it (its values are
+/// that triangle's interior's).
+fn split_at_cuts(
+    triangles: &mut [[u32; 3]],
+    keys: &[PointKey],
+    cuts: &[[PointKey; 2]],
+    mut copy: impl FnMut(u32, usize) -> u32,
+) -> (Vec<u32>, Vec<(u32, usize)>) {
+    let mut point_of: FastMap<PointKey, u32> = fast_map(keys.len());
+    let point: Vec<u32> = keys
+        .iter()
+        .map(|k| {
+            let next = point_of.len() as u32;
+            *point_of.entry(*k).or_insert(next)
+        })
+        .collect();
+    let edge = |a: u32, b: u32| (a.min(b), a.max(b));
+    let cut: std::collections::HashSet<(u32, u32)> = cuts
+        .iter()
+        .filter_map(|[a, b]| Some(edge(*point_of.get(a)?, *point_of.get(b)?)))
+        .collect();
+    drop(point_of);
+    // Union-find over triangles, each root the smallest triangle of its set.
+    let mut parent: Vec<u32> = (0..triangles.len() as u32).collect();
+    fn root(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            let up = parent[parent[x as usize] as usize];
+            parent[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    let mut first_on: FastMap<(u32, u32), u32> = fast_map(triangles.len() * 2);
+    for (t, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let e = edge(point[tri[k] as usize], point[tri[(k + 1) % 3] as usize]);
+            if cut.contains(&e) {
+                continue;
+            }
+            let other = *first_on.entry(e).or_insert(t as u32);
+            let (a, b) = (root(&mut parent, t as u32), root(&mut parent, other));
+            parent[a.max(b) as usize] = a.min(b);
+        }
+    }
+    drop(first_on);
+    let mut number: FastMap<u32, u32> = fast_map(4);
+    let regions: Vec<u32> = (0..triangles.len() as u32)
+        .map(|t| {
+            let r = root(&mut parent, t);
+            let next = number.len() as u32;
+            *number.entry(r).or_insert(next)
+        })
+        .collect();
+    // Per vertex: the region and triangle that first hold it; copies by (vertex, region).
+    let mut first: Vec<(u32, usize)> = vec![(u32::MAX, 0); keys.len()];
+    let mut copies: FastMap<(u32, u32), u32> = fast_map(0);
+    let mut split = vec![false; keys.len()];
+    let mut inside = Vec::new();
+    for (t, (tri, &r)) in triangles.iter_mut().zip(&regions).enumerate() {
+        for corner in tri.iter_mut() {
+            let v = *corner;
+            let (held, by) = first[v as usize];
+            if held == u32::MAX {
+                first[v as usize] = (r, t);
+                continue;
+            }
+            if held == r {
+                continue;
+            }
+            let id = *copies.entry((v, r)).or_insert_with(|| {
+                let id = copy(v, t);
+                inside.push((id, t));
+                if !split[v as usize] {
+                    split[v as usize] = true;
+                    inside.push((v, by));
+                }
+                id
+            });
+            *corner = id;
+        }
+    }
+    (regions, inside)
 }
 
 /// The side face `f` receives light on: its welded normal, and whether its closed component
@@ -828,6 +976,12 @@ fn face_pieces(
                 let r = t.map(|p| recipe_of(p as usize));
                 local.push((r, t.map(|p| point_key(p as usize))));
             }
+            res.cuts = out
+                .constrained
+                .iter()
+                .filter(|(_, tag)| *tag == visibility::INTERSECTION)
+                .map(|(e, _)| e.map(|p| point_key(p as usize)))
+                .collect();
         }
         None => {
             let r = [0, 1, 2].map(|k| VertexRecipe::original(orig[k]));

@@ -98,13 +98,12 @@ impl std::ops::AddAssign for RefineStats {
 }
 
 /// An instance's output mesh as the analytic bake builds it, per vertex and light its value
-/// and its (occluded, unoccluded) irradiance, per triangle the receiving point's normal and
-/// whether it is oriented.
+/// and its (occluded, unoccluded) irradiance, per triangle its receiving side.
 pub struct RefineMesh<'a> {
     pub positions: &'a [DVec3],
     pub recipes: &'a mut Vec<VertexRecipe>,
     pub triangles: &'a mut Vec<[u32; 3]>,
-    pub faces: &'a mut Vec<(DVec3, bool)>,
+    pub faces: &'a mut Vec<ReceivingSide>,
     pub values: &'a mut Vec<Vec<f32>>,
     pub irradiance: &'a mut Vec<Vec<(f64, f64)>>,
 }
@@ -135,11 +134,25 @@ fn pos_key(p: DVec3) -> PosKey {
 /// Per soft light: (value, unoccluded irradiance).
 type SoftValues = Vec<(f32, f64)>;
 
-/// A receiving side (normal bits, oriented): the exact value at a point depends on it.
-type SideKey = ([u64; 3], bool);
+/// The side a triangle receives light on: the receiving point's normal, whether it is
+/// oriented, and its region: where an intersection or contact line runs through a face
+/// (a box resting on it), the value jumps across the line, so the triangles on its two
+/// sides are in different regions and an edge on the line takes each side's own midpoint
+/// value (with one side's value, the other was refined along the line down to its
+/// shortest edges).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReceivingSide {
+    pub normal: DVec3,
+    pub oriented: bool,
+    pub region: u32,
+}
 
-fn side_key((normal, oriented): (DVec3, bool)) -> SideKey {
-    (pos_key(normal), oriented)
+/// A receiving side (normal bits, oriented, region): the exact value at a point depends on
+/// it.
+type SideKey = ([u64; 3], bool, u32);
+
+fn side_key(side: ReceivingSide) -> SideKey {
+    (pos_key(side.normal), side.oriented, side.region)
 }
 
 /// Per edge (by its ends' positions): whether it splits, and where the midpoint values of
@@ -159,7 +172,7 @@ struct EdgeState {
 }
 
 impl Edges {
-    fn side(&mut self, face: (DVec3, bool)) -> u32 {
+    fn side(&mut self, face: ReceivingSide) -> u32 {
         let next = self.sides.len() as u32;
         *self.sides.entry(side_key(face)).or_insert(next)
     }
@@ -258,11 +271,11 @@ pub fn refine(
     }
     let positions = mesh.positions;
     let mut pos: Vec<DVec3> = mesh.recipes.iter().map(|r| eval(positions, r)).collect();
-    let evaluate = |p: DVec3, (normal, oriented): (DVec3, bool)| -> SoftValues {
+    let evaluate = |p: DVec3, side: ReceivingSide| -> SoftValues {
         let point = ReceiverPoint {
             position: p,
-            normal,
-            oriented,
+            normal: side.normal,
+            oriented: side.oriented,
         };
         soft_lights
             .iter()
@@ -301,7 +314,7 @@ pub fn refine(
             Edge { key: EdgeKey, side: u32 },
             Centroid { t: usize },
         }
-        let mut probes: Vec<(Probe, DVec3, (DVec3, bool))> = Vec::new();
+        let mut probes: Vec<(Probe, DVec3, ReceivingSide)> = Vec::new();
         let mut forced: Vec<usize> = Vec::new();
         let mut known: Vec<(usize, SoftValues)> = Vec::new();
         // The edges (by vertex ids) probed at this level: their ends, position key and side.
@@ -470,7 +483,7 @@ pub fn refine(
         // A triangle that never probed an edge split from the other side (it was skipped
         // as uniform, or holds its own copies of the ends): its side's midpoint value, in
         // parallel, in triangle order.
-        let mut missing: Vec<(IdEdge, DVec3, (DVec3, bool))> = Vec::new();
+        let mut missing: Vec<(IdEdge, DVec3, ReceivingSide)> = Vec::new();
         let mut seen: std::collections::HashSet<IdEdge> = Default::default();
         for (t, marked) in marks.iter().enumerate() {
             let tri = mesh.triangles[t];
@@ -649,7 +662,14 @@ mod tests {
         let mut triangles: Vec<[u32; 3]> = (0..receiver.len() as u32)
             .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
             .collect();
-        let mut faces: Vec<(DVec3, bool)> = receiver.iter().map(|r| r.1).collect();
+        let mut faces: Vec<ReceivingSide> = receiver
+            .iter()
+            .map(|r| ReceivingSide {
+                normal: r.1 .0,
+                oriented: r.1 .1,
+                region: 0,
+            })
+            .collect();
         let mut values: Vec<Vec<f32>> = Vec::new();
         let mut irradiance: Vec<Vec<(f64, f64)>> = Vec::new();
         let opts = RefineOptions::new(tolerance, tol.eps, tol.scene_diagonal);

@@ -45,9 +45,29 @@ fn interval(
     Some([ends[0], ends[1]])
 }
 
-/// The segments along which other components' faces pierce receiver face `g` (global id).
-/// Faces of the same component, and faces touching or coplanar within `eps`, are skipped.
-pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint, TracePoint)> {
+/// The segments along which other components' faces pierce or touch receiver face `g`
+/// (global id). Faces of the same component, and faces coplanar with the receiver within
+/// `eps`, are skipped.
+///
+/// With the other face's corners' distances to the receiver's plane measured against `eps`
+/// (within ε: *on* the plane):
+/// * **pierced**: the other face crosses the plane strictly, some corner beyond ε: the
+///   segment is where its plane meets the receiver's (this includes a face through the
+///   plane with one corner on it, and one whose edge grazes the plane from across it);
+/// * **contact**: otherwise, two corners on the plane and the third beyond ε (a box resting
+///   on a plate, its side's bottom edge on the plate): the segment is that edge, projected
+///   onto the receiver's plane. Where the value jumps from dark (under the box) to lit, no
+///   output triangle may straddle it;
+/// * one corner on the plane, the others beyond ε on one side: touching at a point, no line.
+///
+/// Either way the receiver's corners must lie beyond ε on both sides of the other face's
+/// plane, so that the line is placed robustly on the receiver (a receiver corner within ε
+/// of it is in contact with that face, not crossed).
+pub fn intersection_segments(
+    faces: &SceneFaces,
+    g: u32,
+    eps: f64,
+) -> Vec<(TracePoint, TracePoint)> {
     let r = faces.faces[g as usize];
     let tri = faces.tris[g as usize];
     let mesh = &faces.prepared.instances[r.instance as usize];
@@ -72,57 +92,135 @@ pub fn pierced_segments(faces: &SceneFaces, g: u32, eps: f64) -> Vec<(TracePoint
         else {
             continue;
         };
-        // Piercing only: the receiver's corners clearly off the other plane (beyond ε), on
-        // both sides, so the line is placed robustly on it. The other face need only cross
-        // the receiver's plane strictly, with some corner beyond ε (not in contact): its edge
-        // may graze that plane within ε, as where a box's corner edge runs within ε of the
-        // receiver and the receiver enters the box through the face beside that edge.
-        let sides = |d: &[f64; 3]| d.iter().any(|x| *x > 0.0) && d.iter().any(|x| *x < 0.0);
-        let clearly_crosses = |d: &[f64; 3]| d.iter().all(|x| x.abs() > eps) && sides(d);
-        let crosses = |d: &[f64; 3]| d.iter().any(|x| x.abs() > eps) && sides(d);
-        if !clearly_crosses(&dr) || !crosses(&df) {
+        let Some(meeting) = meeting(&dr, &df, eps) else {
             continue;
+        };
+        if let Meeting::Contact(a, b) = meeting {
+            if across_touching_edge_pierces(faces, o, a, b, &tri, eps) {
+                continue;
+            }
         }
         let nr = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
         let nf = (other[1] - other[0]).cross(other[2] - other[0]);
         let Some(dir) = nr.cross(nf).try_normalize() else {
             continue;
         };
+        let n = nr.normalize();
+        // Onto the receiver's plane.
+        let project = |p: DVec3| p - n * n.dot(p - tri[0]);
         let origin = tri[0];
-        let (Some(ir), Some(if_)) = (
-            interval(&tri, &dr, origin, dir),
-            interval(&other, &df, origin, dir),
-        ) else {
+        let Some(ir) = interval(&tri, &dr, origin, dir) else {
             continue;
         };
+        // The other face's interval: where its edges cross the receiver's plane, or its
+        // touching edge projected onto that plane.
+        let if_ = match meeting {
+            Meeting::Pierced => {
+                interval(&other, &df, origin, dir).map(|ends| ends.map(|(t, _, p)| (t, project(p))))
+            }
+            Meeting::Contact(a, b) => {
+                let mut ends = [a, b].map(|k| {
+                    let p = project(other[k]);
+                    ((p - origin).dot(dir), p)
+                });
+                if ends[0].0 > ends[1].0 {
+                    ends.swap(0, 1);
+                }
+                Some(ends)
+            }
+        };
+        let Some(if_) = if_ else {
+            continue;
+        };
+        let on_receiver = |(t, k, _): (f64, usize, DVec3)| -> (f64, TracePoint) {
+            (t, faces.edge_point(g, k, dr[k], dr[(k + 1) % 3]))
+        };
+        let inside = |(t, p): (f64, DVec3)| (t, TracePoint::Interior(p));
         let lo = if ir[0].0 >= if_[0].0 {
-            (ir[0], true)
+            on_receiver(ir[0])
         } else {
-            (if_[0], false)
+            inside(if_[0])
         };
         let hi = if ir[1].0 <= if_[1].0 {
-            (ir[1], true)
+            on_receiver(ir[1])
         } else {
-            (if_[1], false)
+            inside(if_[1])
         };
         // Pieces shorter than ε are kept down to the refacet merge tolerance (ε/100): the
         // line crosses the receiver as pieces from each face of the piercer, and a gap in
         // it would join the receiver's part inside the other body to the part outside.
-        if hi.0 .0 - lo.0 .0 <= 0.01 * eps {
+        if hi.0 - lo.0 <= 0.01 * eps {
             continue;
         }
-        let point = |(_, k, p): (f64, usize, DVec3), on_receiver_edge: bool| -> TracePoint {
-            if on_receiver_edge {
-                faces.edge_point(g, k, dr[k], dr[(k + 1) % 3])
-            } else {
-                // Where the other face's edge pierces the receiver: project onto its plane.
-                let n = nr.normalize();
-                TracePoint::Interior(p - n * n.dot(p - tri[0]))
-            }
-        };
-        out.push((point(lo.0, lo.1), point(hi.0, hi.1)));
+        out.push((lo.1, hi.1));
     }
     out
+}
+
+/// How another face meets a receiver's plane, when it makes a line on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Meeting {
+    /// It crosses the plane.
+    Pierced,
+    /// Its edge between these corners lies on the plane.
+    Contact(usize, usize),
+}
+
+/// Whether (and how) a face meets a receiver's plane in a line, from the receiver's
+/// corners' distances to the face's plane (`dr`) and the face's corners' distances to the
+/// receiver's plane (`df`), with tolerance `eps` (see [`intersection_segments`]).
+fn meeting(dr: &[f64; 3], df: &[f64; 3], eps: f64) -> Option<Meeting> {
+    // The receiver's corners clearly off the other plane (beyond ε), on both sides, so the
+    // line is placed robustly on it. The other face need only cross the receiver's plane
+    // strictly, with some corner beyond ε (not in contact): its edge may graze that plane
+    // within ε, as where a box's corner edge runs within ε of the receiver and the receiver
+    // enters the box through the face beside that edge.
+    let sides = |d: &[f64; 3]| d.iter().any(|x| *x > 0.0) && d.iter().any(|x| *x < 0.0);
+    if !(dr.iter().all(|x| x.abs() > eps) && sides(dr)) {
+        return None;
+    }
+    let on: Vec<usize> = (0..3).filter(|&k| df[k].abs() <= eps).collect();
+    if let [a, b] = on[..] {
+        // An edge within ε of the plane: the face crosses the plane beside that edge if both
+        // its ends lie strictly across from the third corner (where they are on both sides,
+        // or on it, the crossing between them is rounding); otherwise it rests on the plane.
+        let third = df[3 - a - b];
+        return Some(if df[a] * third < 0.0 && df[b] * third < 0.0 {
+            Meeting::Pierced
+        } else {
+            Meeting::Contact(a, b)
+        });
+    }
+    (df.iter().any(|x| x.abs() > eps) && sides(df)).then_some(Meeting::Pierced)
+}
+
+/// Whether a face across the touching edge (corners `a`, `b`) of face `o` pierces the
+/// receiver `tri`'s plane: then the surface crosses the plane there (an edge grazing it
+/// from across), and that face's line, within ε of the edge, already separates the sides.
+fn across_touching_edge_pierces(
+    faces: &SceneFaces,
+    o: FaceRef,
+    a: usize,
+    b: usize,
+    tri: &[DVec3; 3],
+    eps: f64,
+) -> bool {
+    let mesh = &faces.prepared.instances[o.instance as usize];
+    let k = if (a + 1) % 3 == b { a } else { b };
+    let edge = mesh.topology.face_edges[o.face as usize][k];
+    if edge == crate::mesh::NONE {
+        return false;
+    }
+    mesh.topology.faces_of_edge(edge).iter().any(|&f| {
+        if f == o.face || mesh.topology.is_zero_area(f) {
+            return false;
+        }
+        let next = mesh.face_positions(f as usize);
+        match (plane_distances(tri, &next), plane_distances(&next, tri)) {
+            (Some(dr), Some(df)) => meeting(&dr, &df, eps) == Some(Meeting::Pierced),
+            _ => false,
+        }
+    })
 }
 
 #[cfg(test)]
@@ -158,7 +256,7 @@ mod tests {
             if faces.faces[g as usize].instance != 1 {
                 continue;
             }
-            for (a, b) in pierced_segments(&faces, g, EPS) {
+            for (a, b) in intersection_segments(&faces, g, EPS) {
                 // On the line where the quad crosses the box's −z face.
                 for p in [a.position(), b.position()] {
                     assert!((p.x - s).abs() < 1e-9 && p.z.abs() < 1e-9, "{p}");
@@ -167,6 +265,69 @@ mod tests {
             }
         }
         assert!((covered - 0.6).abs() < 1e-9, "covered {covered}");
+    }
+
+    /// A box of side 0.6 resting on a 2 × 2 plate at y = 0 (its bottom exactly in the
+    /// plate's plane) and hanging over the plate's edge x = 1; the plate's two triangles
+    /// meet along the diagonal x = −z, which the footprint crosses. Every side face with an
+    /// edge on the plate gives the plate that edge, clipped to it: the footprint's three
+    /// sides on the plate (0.6 + 0.4 + 0.4), nothing else (the bottom is coplanar, the
+    /// upper triangles of the sides touch at a corner). Where a segment ends on the
+    /// diagonal, both plate triangles place the end at the same canonical edge point.
+    #[test]
+    fn a_box_resting_on_a_plate_gives_it_its_footprint() {
+        let v = DVec3::new;
+        let plate = [
+            v(-1., 0., -1.),
+            v(1., 0., -1.),
+            v(1., 0., 1.),
+            v(-1., 0., 1.),
+        ];
+        let (bp, bt) = cube(v(0.6, 0.0, -0.9), 0.6);
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&plate, &[[0, 1, 3], [1, 2, 3]], 0.0),
+                prepare_instance(&bp, &bt, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let on_footprint = |p: DVec3| {
+            let on_x = (p.x - 0.6).abs() < 1e-12 && (-0.9..=-0.3).contains(&p.z);
+            let on_z = ((p.z + 0.9).abs() < 1e-12 || (p.z + 0.3).abs() < 1e-12)
+                && (0.6..=1.0).contains(&p.x);
+            p.y.abs() < 1e-12 && (on_x || on_z)
+        };
+        let (mut covered, mut on_diagonal) = (0.0, Vec::new());
+        for g in 0..faces.faces.len() as u32 {
+            if faces.faces[g as usize].instance != 0 {
+                continue;
+            }
+            for (a, b) in intersection_segments(&faces, g, EPS) {
+                covered += (a.position() - b.position()).length();
+                for end in [a, b] {
+                    let p = end.position();
+                    assert!(on_footprint(p), "{p}");
+                    if let TracePoint::Edge { edge, t, pos, .. } = end {
+                        if (p.x + p.z).abs() < 1e-12 {
+                            on_diagonal.push((g, edge, t.to_bits(), pos.to_array()));
+                        }
+                    }
+                }
+            }
+        }
+        assert!((covered - 1.4).abs() < 1e-12, "covered {covered}");
+        // The footprint crosses the diagonal at (0.6, −0.6) and (0.9, −0.9): each end made
+        // by both plate triangles, bit for bit.
+        on_diagonal.sort_by_key(|e| (e.2, e.0));
+        assert_eq!(on_diagonal.len(), 4, "{on_diagonal:?}");
+        for pair in on_diagonal.chunks(2) {
+            assert_ne!(pair[0].0, pair[1].0);
+            assert_eq!(
+                (pair[0].1, pair[0].2, pair[0].3),
+                (pair[1].1, pair[1].2, pair[1].3)
+            );
+        }
     }
 
     /// A horizontal unit square at y = 0 pierced by a wall x = 0.5 of two triangles whose
@@ -200,7 +361,7 @@ mod tests {
             if faces.faces[g as usize].instance != 0 {
                 continue;
             }
-            for (a, b) in pierced_segments(&faces, g, EPS) {
+            for (a, b) in intersection_segments(&faces, g, EPS) {
                 for p in [a.position(), b.position()] {
                     assert!((p.x - 0.5).abs() < 1e-12 && p.y.abs() < 1e-12, "{p}");
                 }

@@ -561,7 +561,7 @@ pub fn intersection_boundaries(
         .into_par_iter()
         .filter(|&g| faces.is_receiver[g as usize])
         .map(|g| {
-            intersect::pierced_segments(faces, g, eps)
+            intersect::intersection_segments(faces, g, eps)
                 .into_iter()
                 .map(|(a, b)| Discontinuity {
                     receiver: faces.faces[g as usize],
