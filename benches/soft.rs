@@ -227,6 +227,7 @@ fn main() {
                 "evaluations": stats.refine.evaluations, "refine_depth": stats.refine.depth,
                 "event_segments": stats.visibility.discontinuity_segments,
                 "ve_segments": stats.visibility.ve_segments,
+                "ve_wedges": stats.visibility.ve_wedges, "ve_cones": stats.visibility.ve_cones,
                 "mean_abs_error": err, "lights": bake.lights.len()});
             if json {
                 println!("{row}");
