@@ -705,61 +705,6 @@ fn cone_chords(
     chords
 }
 
-/// Two pieces of consecutive chords of one cone meet on a receiver face's inside at points
-/// closer than this fraction of ε (the same line through an outline corner, landed from two
-/// frames): one joint, which [`join_cone_pieces`] may drop.
-const CONE_JOINT: f64 = 1e-2;
-
-/// The pieces of one cone's chords (`pieces`, in chord order) with consecutive ones on the
-/// same receiver face joined into one segment while every joint dropped stays within ε/2 of
-/// it: the cone's trace on a receiver need not carry a segment per chord where the chords
-/// land closer together than ε (a cone through a vertex near its receiver). Only joints
-/// inside the face are dropped: the pieces' ends on the face's edges (canonical edge points)
-/// are kept, so crack-freedom is untouched. Counted in `collinear_pieces_merged`.
-fn join_cone_pieces(
-    pieces: Vec<swath::SwathPiece>,
-    eps: f64,
-    st: &mut VisibilityStats,
-) -> Vec<swath::SwathPiece> {
-    let mut out: Vec<swath::SwathPiece> = Vec::new();
-    // The joints dropped inside the latest output piece.
-    let mut dropped: Vec<DVec3> = Vec::new();
-    for mut p in pieces {
-        if let Some(last) = out.last_mut() {
-            let inside = |x: &TracePoint| matches!(x, TracePoint::Interior(_));
-            let near = |x: &TracePoint, y: &TracePoint| {
-                inside(x) && inside(y) && (x.position() - y.position()).length() <= CONE_JOINT * eps
-            };
-            // A chord's pieces run from its lexicographically smaller end: orient them.
-            if last.receiver == p.receiver {
-                if near(&last.a, &p.a) || near(&last.a, &p.b) {
-                    std::mem::swap(&mut last.a, &mut last.b);
-                }
-                if near(&last.b, &p.b) {
-                    std::mem::swap(&mut p.a, &mut p.b);
-                }
-            }
-            if last.receiver == p.receiver && near(&last.b, &p.a) {
-                let (a, b) = (last.a.position(), p.b.position());
-                let joints = [last.b.position(), p.a.position()];
-                if dropped
-                    .iter()
-                    .chain(&joints)
-                    .all(|&j| distance_to_segment(j, a, b) <= 0.5 * eps)
-                {
-                    dropped.extend(joints);
-                    last.b = p.b;
-                    st.collinear_pieces_merged += 1;
-                    continue;
-                }
-            }
-        }
-        dropped.clear();
-        out.push(p);
-    }
-    out
-}
-
 /// The VE events of an emitter with many corners (`outline`: a disk, a soft sun, a large
 /// polygon): for each occluder vertex beyond the emitter's plane (`beyond`), the cone of
 /// lines from the outline through it, beyond it, where the vertex is grazed
@@ -819,7 +764,6 @@ fn outline_cones(
                             &mut vee,
                         );
                     }
-                    let pieces = join_cone_pieces(pieces, eps, &mut st);
                     land_wedge_pieces(faces, pos, pieces, light, &mut st, &mut out);
                     (out, st)
                 },
@@ -2756,64 +2700,6 @@ mod tests {
         assert_eq!(st.ve_cone_edges, grazed, "{st:?}");
         assert!(st.ve_wedges <= grazed && grazed < 8 * n, "{st:?}");
         assert!(st.ve_cones >= 4 && st.ve_cones < 8, "{st:?}");
-    }
-
-    #[test]
-    fn cone_pieces_join_within_half_eps_and_keep_the_receiver_edge_points() {
-        // A cone's trace around a circle of radius 4ε on one face, 48 chords' pieces, every
-        // other one reversed (a chord runs from its lexicographically smaller end), the
-        // joints landed from two frames (1e-9 ε apart); one joint on the face's edge.
-        let f = FaceRef {
-            instance: 0,
-            face: 3,
-        };
-        let at = |k: usize| {
-            let t = std::f64::consts::TAU * k as f64 / 48.0;
-            DVec3::new(4.0 * EPS * t.cos(), 0.0, 4.0 * EPS * t.sin())
-        };
-        let edge_point = TracePoint::Edge {
-            instance: 0,
-            edge: 7,
-            t: 0.5,
-            pos: at(20),
-        };
-        let point = |k: usize, shift: f64| {
-            if k == 20 {
-                edge_point.clone()
-            } else {
-                TracePoint::Interior(at(k) + DVec3::X * shift * 1e-9 * EPS)
-            }
-        };
-        let pieces: Vec<swath::SwathPiece> = (0..47)
-            .map(|k| {
-                let (a, b) = (point(k, 1.0), point(k + 1, -1.0));
-                let (a, b) = if k % 2 == 0 { (a, b) } else { (b, a) };
-                swath::SwathPiece { receiver: f, a, b }
-            })
-            .collect();
-        let mut st = VisibilityStats::default();
-        let joined = join_cone_pieces(pieces, EPS, &mut st);
-        assert!(joined.len() < 47 / 3, "{}", joined.len());
-        assert_eq!(st.collinear_pieces_merged as usize, 47 - joined.len());
-        // The edge point is kept as an end, the chain's ends too, and every corner of the
-        // trace lies within ε/2 of a joined segment.
-        let ends: Vec<&TracePoint> = joined.iter().flat_map(|p| [&p.a, &p.b]).collect();
-        assert!(ends.contains(&&edge_point));
-        for k in 0..48 {
-            let off = joined
-                .iter()
-                .map(|p| distance_to_segment(at(k), p.a.position(), p.b.position()))
-                .fold(f64::MAX, f64::min);
-            assert!(off <= 0.5 * EPS * (1.0 + 1e-6), "corner {k}: {off}");
-        }
-        // Pieces on another face are not joined to these.
-        let other = |face: u32| swath::SwathPiece {
-            receiver: FaceRef { instance: 0, face },
-            a: point(0, 1.0),
-            b: point(1, -1.0),
-        };
-        let two = vec![other(3), other(4)];
-        assert_eq!(join_cone_pieces(two, EPS, &mut st).len(), 2);
     }
 
     /// The VE wedges of the unit square emitter at height 2 (corners (±½, 2, ±½)), each
