@@ -255,8 +255,9 @@ struct SceneArgs {
     /// Analytic, area lights: first split the receivers along the events of emitters with at
     /// most 8 corners (rects, emissive quads), then shade and refine: `all` (the default
     /// value) the EV events, the VE wedges and the EEE swaths, `edges` the EV events and the
-    /// VE wedges, `corners` the EV events alone. Disks, soft suns and larger polygons (any
-    /// KIND): the EV events of the penumbra and umbra outlines.
+    /// VE wedges, `corners` the EV events alone. Disks, soft suns and larger polygons: the EV
+    /// events of the penumbra and umbra outlines (any KIND), and with `edges` or `all` the VE
+    /// cones through occluder vertices over the outline's grazed arcs.
     #[arg(long, value_enum, value_name = "KIND", num_args = 0..=1, require_equals = true, default_missing_value = "all")]
     area_events: Option<AreaEventsArg>,
 }

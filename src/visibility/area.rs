@@ -52,8 +52,20 @@
 //! by comparing every corner on other polygons; an edge parallel to an emitter edge has
 //! both ends). Each corner traces the EV swaths of just the edges it is extremal for, so a
 //! disk or soft sun costs about two hard bakes whatever its corner count; a soft sun's
-//! corners are directions (parallel families). From [`AreaEvents::Corners`] up; their VE
-//! wedges and EEE swaths are not traced (the refinement places vertices along them).
+//! corners are directions (parallel families). From [`AreaEvents::Corners`] up.
+//!
+//! From [`AreaEvents::CornersAndEdges`] up, their VE events too: the cone of lines from the
+//! outline through an occluder vertex, whose trace is where the vertex's projection crosses
+//! the outline (the rounded corners of a penumbra, where the EV planes of the vertex's edges
+//! end). It is real only where the vertex is grazed, and the vertex test changes only where
+//! the emitter point crosses a plane through the vertex and two of its faces' corners (a
+//! face's plane; on a folded fan, two faces' corners): per vertex the outline is cut where
+//! those planes cross it (a plane clear of a disk's circle in O(1)), each arc classified
+//! once and each cut edge by [`grazed_from_edge`] ([`cone_grazed_edges`]); the grazed runs
+//! are traced as VE wedges in chords of several polygon edges where every skipped corner's
+//! line stays within ε/2 of the chord's over the scene ([`cone_chords`]; a soft sun's chords
+//! run between points two scene diagonals out toward its directions). Their EEE swaths are
+//! not traced (the refinement places vertices along them).
 //!
 //! Not covered: events with no generator on the emitter; the refinement places vertices
 //! along them.
@@ -85,7 +97,8 @@ pub enum AreaEvents {
     /// from the corners where the planes through the edge support it, the outlines).
     Corners,
     /// And the VE wedges of the emitters' edges (emitters of at most
-    /// [`MAX_EVENT_CORNERS`] corners).
+    /// [`MAX_EVENT_CORNERS`] corners; of the others, the cones through occluder vertices
+    /// over the outline's grazed arcs).
     CornersAndEdges,
     /// And the EEE swaths (an emitter edge and two occluder edges) ended by E4 lines.
     All,
@@ -93,14 +106,15 @@ pub enum AreaEvents {
 
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
 /// and distant ones get only the EV events of the penumbra and umbra outlines (each edge
-/// traced from its extremal corners).
+/// traced from its extremal corners) and the VE cones through occluder vertices, no EEE
+/// swaths.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
 /// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
 /// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
-/// outlines' EV events of the others, tagged with its light index, in a deterministic order
-/// (light; EV: corner, occluder, edge; then VE: emitter edge, occluder, vertex; then EEE:
-/// emitter edge, edge pair).
+/// outlines' EV events (and VE cones) of the others, tagged with its light index, in a
+/// deterministic order (light; EV: corner, occluder, edge; then VE: emitter edge, occluder,
+/// vertex, or for an outline occluder, vertex, chord; then EEE: emitter edge, edge pair).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
@@ -123,7 +137,8 @@ pub fn area_boundaries(
 
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
 /// `events` asks, the VE wedges and the EEE swaths of its edges. Distant emitters and emitters
-/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines alone ([`outline_events`]).
+/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines ([`outline_events`]) and, as
+/// `events` asks, the cones through occluder vertices ([`outline_cones`]).
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
