@@ -2385,7 +2385,17 @@ mod tests {
     /// The VE events alone ([`outline_cones`]) of `light` over [`box_over_ground`].
     fn box_cone_events(light: &Light) -> (Vec<Discontinuity>, VisibilityStats, Outline) {
         let (p, _) = box_over_ground();
-        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        cone_events_of_the_box(&p, &[1], light)
+    }
+
+    /// The cones of the box's corners (instance 1) alone under `light`, every instance but
+    /// the ground (instance 0, the receiver) an occluder.
+    fn cone_events_of_the_box(
+        p: &Prepared,
+        occluders: &[usize],
+        light: &Light,
+    ) -> (Vec<Discontinuity>, VisibilityStats, Outline) {
+        let faces = SceneFaces::new(p, &[0], occluders, 10.0);
         let e = Emitter::of(light, EPS).unwrap();
         let outline = Outline::new(&e, true);
         let plane_offset = e.direction.dot(e.origin);
@@ -2573,6 +2583,46 @@ mod tests {
         let (segs, st, _) = box_cone_events(&sun);
         assert_on_cones(&e, &segs);
         assert!(st.ve_cones >= 4, "{st:?}");
+
+        // A roof at y = 3 over x > 0.3, between the sun and the box: the wedges' emitter
+        // edges, two scene diagonals out, put it between them and the corners, so the top
+        // corner's lines from under it are blocked; the others land as before.
+        let top = DVec3::new(0.3, 0.8, 0.3);
+        let under_roof = |p: DVec3| {
+            let up = top + (top - p) * ((3.0 - top.y) / (top.y - p.y));
+            up.x > 0.3 + EPS
+        };
+        let of_top = |segs: &[Discontinuity]| -> Vec<DVec3> {
+            segs.iter()
+                .flat_map(|d| [d.a.position(), d.b.position()])
+                .filter(|&p| {
+                    back_to_outline(&e, top, p).is_some_and(|(_, on)| (on - p).length() <= EPS)
+                })
+                .collect()
+        };
+        let open_sky = of_top(&segs);
+        assert!(open_sky.iter().any(|&p| under_roof(p)));
+        let roof = (
+            vec![
+                DVec3::new(0.3, 3.0, -10.0),
+                DVec3::new(10.0, 3.0, -10.0),
+                DVec3::new(10.0, 3.0, 10.0),
+                DVec3::new(0.3, 3.0, 10.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        );
+        let (_, corners) = box_over_ground();
+        let p = prepared_exact(&[square(3.0, 0.0), (corners, cube_triangles()), roof]);
+        let (roofed, _, _) = cone_events_of_the_box(&p, &[1, 2], &sun);
+        let roofed: Vec<Discontinuity> = roofed
+            .into_iter()
+            .filter(|d| d.receiver.instance == 0)
+            .collect();
+        let covered = of_top(&roofed);
+        assert!(!covered.is_empty() && covered.len() < open_sky.len());
+        for p in covered {
+            assert!(!under_roof(p), "{p} lands from under the roof");
+        }
     }
 
     /// A vertex at `v` with a fan of `k` ≥ 4 faces round it (ring corners at jittered angles,
