@@ -114,7 +114,7 @@ pub const MAX_EVENT_CORNERS: usize = 8;
 /// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
 /// outlines' EV events (and VE cones) of the others, tagged with its light index, in a
 /// deterministic order (light; EV: corner, occluder, edge; then VE: emitter edge, occluder,
-/// vertex, or for an outline occluder, vertex, chord; then EEE: emitter edge, edge pair).
+/// vertex, an outline's cones: occluder, vertex, chord; then EEE: emitter edge, edge pair).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
@@ -411,9 +411,9 @@ impl Outline {
 }
 
 /// The EV events of an emitter with many corners (`outline`: a disk, a soft sun, a large
-/// polygon): for each occluder edge that `casts`, the swaths
-/// from its extremal corners only ([`Outline::extremal`]), the outlines of the penumbra
-/// and the umbra; the corners between stand for a smooth outline and cast none. Each
+/// polygon): for each occluder edge that `casts`, the swaths from its extremal corners only
+/// ([`Outline::extremal`]), the outlines of the penumbra and the umbra; the corners
+/// between stand for a smooth outline and cast none. Each
 /// corner traces its own edges ([`family_boundaries`]), the corners in parallel; appended
 /// in (corner, occluder, edge) order.
 #[allow(clippy::too_many_arguments)]
