@@ -678,18 +678,16 @@ fn cone_chords(
         })
     };
     let max_len = (n / 4).max(1);
-    let (start, total) = match grazed.iter().position(|&g| !g) {
-        None => (0, n),
-        Some(k) => (k + 1, n),
-    };
+    // From just after an edge that is not grazed, so that no run wraps past the start.
+    let start = grazed.iter().position(|&g| !g).map_or(0, |k| k + 1);
     let mut chords = Vec::new();
     let mut j = 0;
-    while j < total {
+    while j < n {
         if !grazed[(start + j) % n] {
             j += 1;
             continue;
         }
-        let run = (0..total - j)
+        let run = (0..n - j)
             .take_while(|&i| grazed[(start + j + i) % n])
             .count();
         let mut done = 0;
