@@ -230,6 +230,7 @@ fn main() {
                 "eee_swaths": stats.visibility.eee_swaths,
                 "eee_segments": stats.visibility.eee_segments,
                 "e4_lines": stats.visibility.e4_lines,
+                "ve_wedges": stats.visibility.ve_wedges, "ve_cones": stats.visibility.ve_cones,
                 "mean_abs_error": err, "lights": bake.lights.len()});
             if json {
                 println!("{row}");

@@ -52,8 +52,20 @@
 //! by comparing every corner on other polygons; an edge parallel to an emitter edge has
 //! both ends). Each corner traces the EV swaths of just the edges it is extremal for, so a
 //! disk or soft sun costs about two hard bakes whatever its corner count; a soft sun's
-//! corners are directions (parallel families). From [`AreaEvents::Corners`] up; their VE
-//! wedges and EEE swaths are not traced (the refinement places vertices along them).
+//! corners are directions (parallel families). From [`AreaEvents::Corners`] up.
+//!
+//! From [`AreaEvents::CornersAndEdges`] up, their VE events too: the cone of lines from the
+//! outline through an occluder vertex, whose trace is where the vertex's projection crosses
+//! the outline (the rounded corners of a penumbra, where the EV planes of the vertex's edges
+//! end). It is real only where the vertex is grazed, and the vertex test changes only where
+//! the emitter point crosses a plane through the vertex and two of its faces' corners (a
+//! face's plane; on a folded fan, two faces' corners): per vertex the outline is cut where
+//! those planes cross it (a plane clear of a disk's circle in O(1)), each arc classified
+//! once and each cut edge by [`grazed_from_edge`] ([`cone_grazed_edges`]); the grazed runs
+//! are traced as VE wedges in chords of several polygon edges where every skipped corner's
+//! line stays within ε/2 of the chord's over the scene ([`cone_chords`]; a soft sun's chords
+//! run between points two scene diagonals out toward its directions). Their EEE swaths are
+//! not traced (the refinement places vertices along them).
 //!
 //! Not covered: events with no generator on the emitter; the refinement places vertices
 //! along them.
@@ -85,7 +97,8 @@ pub enum AreaEvents {
     /// from the corners where the planes through the edge support it, the outlines).
     Corners,
     /// And the VE wedges of the emitters' edges (emitters of at most
-    /// [`MAX_EVENT_CORNERS`] corners).
+    /// [`MAX_EVENT_CORNERS`] corners; of the others, the cones through occluder vertices
+    /// over the outline's grazed arcs).
     CornersAndEdges,
     /// And the EEE swaths (an emitter edge and two occluder edges) ended by E4 lines.
     All,
@@ -93,14 +106,15 @@ pub enum AreaEvents {
 
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
 /// and distant ones get only the EV events of the penumbra and umbra outlines (each edge
-/// traced from its extremal corners).
+/// traced from its extremal corners) and the VE cones through occluder vertices, no EEE
+/// swaths.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
 /// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
 /// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
-/// outlines' EV events of the others, tagged with its light index, in a deterministic order
-/// (light; EV: corner, occluder, edge; then VE: emitter edge, occluder, vertex; then EEE:
-/// emitter edge, edge pair).
+/// outlines' EV events (and VE cones) of the others, tagged with its light index, in a
+/// deterministic order (light; EV: corner, occluder, edge; then VE: emitter edge, occluder,
+/// vertex, an outline's cones: occluder, vertex, chord; then EEE: emitter edge, edge pair).
 pub fn area_boundaries(
     faces: &SceneFaces,
     occluders: &[usize],
@@ -123,7 +137,8 @@ pub fn area_boundaries(
 
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
 /// `events` asks, the VE wedges and the EEE swaths of its edges. Distant emitters and emitters
-/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines alone ([`outline_events`]).
+/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines ([`outline_events`]) and, as
+/// `events` asks, the cones through occluder vertices ([`outline_cones`]).
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
@@ -396,9 +411,9 @@ impl Outline {
 }
 
 /// The EV events of an emitter with many corners (`outline`: a disk, a soft sun, a large
-/// polygon): for each occluder edge that `casts`, the swaths
-/// from its extremal corners only ([`Outline::extremal`]), the outlines of the penumbra
-/// and the umbra; the corners between stand for a smooth outline and cast none. Each
+/// polygon): for each occluder edge that `casts`, the swaths from its extremal corners only
+/// ([`Outline::extremal`]), the outlines of the penumbra and the umbra; the corners
+/// between stand for a smooth outline and cast none. Each
 /// corner traces its own edges ([`family_boundaries`]), the corners in parallel; appended
 /// in (corner, occluder, edge) order.
 #[allow(clippy::too_many_arguments)]
@@ -663,18 +678,16 @@ fn cone_chords(
         })
     };
     let max_len = (n / 4).max(1);
-    let (start, total) = match grazed.iter().position(|&g| !g) {
-        None => (0, n),
-        Some(k) => (k + 1, n),
-    };
+    // From just after an edge that is not grazed, so that no run wraps past the start.
+    let start = grazed.iter().position(|&g| !g).map_or(0, |k| k + 1);
     let mut chords = Vec::new();
     let mut j = 0;
-    while j < total {
+    while j < n {
         if !grazed[(start + j) % n] {
             j += 1;
             continue;
         }
-        let run = (0..total - j)
+        let run = (0..n - j)
             .take_while(|&i| grazed[(start + j + i) % n])
             .count();
         let mut done = 0;
@@ -2397,7 +2410,17 @@ mod tests {
     /// The VE events alone ([`outline_cones`]) of `light` over [`box_over_ground`].
     fn box_cone_events(light: &Light) -> (Vec<Discontinuity>, VisibilityStats, Outline) {
         let (p, _) = box_over_ground();
-        let faces = SceneFaces::new(&p, &[0], &[1], 10.0);
+        cone_events_of_the_box(&p, &[1], light)
+    }
+
+    /// The cones of the box's corners (instance 1) alone under `light`, every instance but
+    /// the ground (instance 0, the receiver) an occluder.
+    fn cone_events_of_the_box(
+        p: &Prepared,
+        occluders: &[usize],
+        light: &Light,
+    ) -> (Vec<Discontinuity>, VisibilityStats, Outline) {
+        let faces = SceneFaces::new(p, &[0], occluders, 10.0);
         let e = Emitter::of(light, EPS).unwrap();
         let outline = Outline::new(&e, true);
         let plane_offset = e.direction.dot(e.origin);
@@ -2585,6 +2608,46 @@ mod tests {
         let (segs, st, _) = box_cone_events(&sun);
         assert_on_cones(&e, &segs);
         assert!(st.ve_cones >= 4, "{st:?}");
+
+        // A roof at y = 3 over x > 0.3, between the sun and the box: the wedges' emitter
+        // edges, two scene diagonals out, put it between them and the corners, so the top
+        // corner's lines from under it are blocked; the others land as before.
+        let top = DVec3::new(0.3, 0.8, 0.3);
+        let under_roof = |p: DVec3| {
+            let up = top + (top - p) * ((3.0 - top.y) / (top.y - p.y));
+            up.x > 0.3 + EPS
+        };
+        let of_top = |segs: &[Discontinuity]| -> Vec<DVec3> {
+            segs.iter()
+                .flat_map(|d| [d.a.position(), d.b.position()])
+                .filter(|&p| {
+                    back_to_outline(&e, top, p).is_some_and(|(_, on)| (on - p).length() <= EPS)
+                })
+                .collect()
+        };
+        let open_sky = of_top(&segs);
+        assert!(open_sky.iter().any(|&p| under_roof(p)));
+        let roof = (
+            vec![
+                DVec3::new(0.3, 3.0, -10.0),
+                DVec3::new(10.0, 3.0, -10.0),
+                DVec3::new(10.0, 3.0, 10.0),
+                DVec3::new(0.3, 3.0, 10.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        );
+        let (_, corners) = box_over_ground();
+        let p = prepared_exact(&[square(3.0, 0.0), (corners, cube_triangles()), roof]);
+        let (roofed, _, _) = cone_events_of_the_box(&p, &[1, 2], &sun);
+        let roofed: Vec<Discontinuity> = roofed
+            .into_iter()
+            .filter(|d| d.receiver.instance == 0)
+            .collect();
+        let covered = of_top(&roofed);
+        assert!(!covered.is_empty() && covered.len() < open_sky.len());
+        for p in covered {
+            assert!(!under_roof(p), "{p} lands from under the roof");
+        }
     }
 
     /// A vertex at `v` with a fan of `k` ≥ 4 faces round it (ring corners at jittered angles,
