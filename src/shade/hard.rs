@@ -25,6 +25,7 @@ use crate::scene::{Instance, Light, Scene};
 use crate::visibility::{self, Discontinuity, FaceRef, SceneFaces, TracePoint, VisibilityStats};
 use crate::Progress;
 
+use super::grade;
 use super::refine::{self, ReceivingSide, RefineMesh, RefineOptions, RefineStats};
 use super::soft::SoftShader;
 
@@ -43,8 +44,14 @@ pub struct AnalyticStats {
 /// Splits of one welded edge: canonical parameters (low id → high id), sorted, merged.
 type EdgeSplits = BTreeMap<(u32, u32), Vec<f64>>;
 
-fn collect_edge_splits(discs: &[Discontinuity], prepared: &Prepared, merge_tol: f64) -> EdgeSplits {
-    let mut splits: EdgeSplits = BTreeMap::new();
+/// The edge splits of the boundaries' ends on welded edges, with `extra` ones (unsorted).
+fn collect_edge_splits(
+    discs: &[Discontinuity],
+    extra: EdgeSplits,
+    prepared: &Prepared,
+    merge_tol: f64,
+) -> EdgeSplits {
+    let mut splits: EdgeSplits = extra;
     for d in discs {
         for p in [&d.a, &d.b] {
             if let TracePoint::Edge {
@@ -296,7 +303,14 @@ pub fn bake_analytic(
     let visibility_s = t0.elapsed().as_secs_f64();
     // Split points closer than this merge (well under ε, so features ε apart stay apart).
     let merge_tol = tolerance.eps * 0.01;
-    let edge_splits = collect_edge_splits(&discs, prepared, merge_tol);
+    let refine_options =
+        RefineOptions::new(tolerance.shade, tolerance.eps, tolerance.scene_diagonal);
+    let graded = if lights.iter().any(|l| l.kind.is_area()) {
+        grade::grade_cuts(&mut discs, prepared, refine_options.min_edge)
+    } else {
+        EdgeSplits::new()
+    };
+    let edge_splits = collect_edge_splits(&discs, graded, prepared, merge_tol);
     let mut by_face: BTreeMap<FaceRef, Vec<&Discontinuity>> = BTreeMap::new();
     for d in &discs {
         by_face.entry(d.receiver).or_default().push(d);
@@ -338,7 +352,7 @@ pub fn bake_analytic(
     let shaders = Shaders {
         sampler: &sampler,
         soft: &soft,
-        refine: RefineOptions::new(tolerance.shade, tolerance.eps, tolerance.scene_diagonal),
+        refine: refine_options,
     };
     let results: Vec<(BakedPrimitive, RefacetStats, u64, u64, RefineStats)> = plan
         .receivers

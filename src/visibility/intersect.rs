@@ -96,7 +96,12 @@ pub fn intersection_segments(
             continue;
         };
         if let Meeting::Contact(a, b) = meeting {
-            if across_touching_edge_pierces(faces, o, a, b, &tri, eps) {
+            // A closed receiver's back is inside its own body: a face resting on it from
+            // there (a box's side ending in the plane of the other box's top) hides nothing
+            // from its outside.
+            let behind = mesh.closed[r.face as usize]
+                && mesh.face_normals[r.face as usize].dot(other[3 - a - b] - tri[0]) < 0.0;
+            if behind || across_touching_edge_pierces(faces, o, a, b, &tri, eps) {
                 continue;
             }
         }

@@ -491,3 +491,118 @@ fn soft_bake_of_soup_matches_the_indexed_mesh() {
         "lit {p} indexed, {q} as soup"
     );
 }
+
+/// The Cornell box's blocks rest on its floor: under a block the floor sees nothing, beside
+/// it much of the ceiling light, a jump of no width along each footprint. The floor is split
+/// along every footprint side (contact lines), each side shaded on its own, so refinement no
+/// longer chases the jump down to its shortest edges: at `--tolerance 0.16` the floor took
+/// 774 triangles before (461 of them within 6 cm of a footprint), and the output stays
+/// crack-free, in range, validator-clean and independent of the thread count.
+#[test]
+fn cornell_floor_is_split_along_each_block_footprint() {
+    use epsbake::geom::DVec3;
+    let path = shared_scene("CornellBox-Original/CornellBox-Original.glb");
+    let scene = epsbake::scene::load(&path).unwrap();
+    let opts = BakeOptions {
+        emissive_lights: true,
+        scene_lights: false,
+        ..analytic(0.16)
+    };
+    let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
+    crate::robust::assert_crack_free(&scene, &bake, "Cornell box", true);
+    crate::robust::assert_values_in_range(&bake);
+    let floor_y = scene
+        .instances
+        .iter()
+        .flat_map(|i| i.positions.iter().map(|p| p.y))
+        .fold(f64::INFINITY, f64::min);
+    let on_floor = |p: &DVec3| (p.y - floor_y).abs() < 1e-6;
+    let floor = scene
+        .instances
+        .iter()
+        .position(|i| i.triangles.len() == 2 && i.positions.iter().all(on_floor))
+        .expect("the floor");
+    let outputs = crate::robust::output_triangles(&scene, &bake, 0);
+    let floor_tris: Vec<[DVec3; 3]> = outputs
+        .iter()
+        .find(|(i, _)| *i == floor)
+        .map(|(_, t)| t.iter().map(|(p, _)| *p).collect())
+        .expect("the floor is baked");
+    assert!(
+        floor_tris.len() < 774,
+        "{} floor triangles",
+        floor_tris.len()
+    );
+    // The floor's output edges, once each by their ends' positions.
+    let key = |p: DVec3| p.to_array().map(f64::to_bits);
+    let mut edges: Vec<([u64; 3], [u64; 3], DVec3, DVec3)> = floor_tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .map(|(a, b)| {
+            let (a, b) = if key(a) <= key(b) { (a, b) } else { (b, a) };
+            (key(a), key(b), a, b)
+        })
+        .collect();
+    edges.sort_by_key(|e| (e.0, e.1));
+    edges.dedup_by(|x, y| (x.0, x.1) == (y.0, y.1));
+    let mut blocks = 0;
+    for block in scene.instances.iter().filter(|i| i.triangles.len() == 12) {
+        blocks += 1;
+        let mut corners: Vec<DVec3> = block.positions.iter().copied().filter(on_floor).collect();
+        corners.sort_by_key(|p| key(*p));
+        corners.dedup_by(|a, b| a.distance(*b) < 1e-9);
+        assert_eq!(corners.len(), 4, "{corners:?}");
+        let centre = corners.iter().sum::<DVec3>() / 4.0;
+        let angle = |p: &DVec3| (p.z - centre.z).atan2(p.x - centre.x);
+        corners.sort_by(|a, b| angle(a).total_cmp(&angle(b)));
+        for k in 0..4 {
+            let (p, q) = (corners[k], corners[(k + 1) % 4]);
+            let off = |x: DVec3| {
+                let t = ((x - p).dot(q - p) / (q - p).length_squared()).clamp(0.0, 1.0);
+                x.distance(p + (q - p) * t)
+            };
+            let covered: f64 = edges
+                .iter()
+                .filter(|e| off(e.2) < 1e-6 && off(e.3) < 1e-6)
+                .map(|e| e.2.distance(e.3))
+                .sum();
+            let side = p.distance(q);
+            assert!(
+                (covered - side).abs() < 1e-6,
+                "footprint side {p} – {q}: {covered} of {side} on floor edges"
+            );
+        }
+    }
+    assert_eq!(blocks, 2);
+
+    let dir = tempdir();
+    let (o2, o1) = (dir.path().join("t2.glb"), dir.path().join("t1.glb"));
+    for (o, threads) in [(&o2, "2"), (&o1, "1")] {
+        epsbake_ok(&[
+            "bake",
+            s(&path),
+            "-o",
+            s(o),
+            "--emissive-lights",
+            "--no-scene-lights",
+            "--tolerance",
+            "0.16",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+    }
+    assert_valid(&[&o2]);
+    assert_eq!(
+        std::fs::read(&o2).unwrap(),
+        std::fs::read(&o1).unwrap(),
+        "the output depends on the thread count"
+    );
+    let (bi, ni, _) = open_edges(&path);
+    let (bo, no, _) = open_edges(&o2);
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni);
+}

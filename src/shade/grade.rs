@@ -1,0 +1,148 @@
+//! Graded splits around intersection and contact lines, for the soft lights' refinement.
+//!
+//! A contact line inside a big receiver face (a block's footprint on the Cornell box's
+//! floor, two triangles) is cut in by its segments alone: the constrained triangulation
+//! then joins the footprint's corners to the face's far corners, in slivers along the face's
+//! long edges where a corner lies near them (3.5 cm from the floor's 2.8 m diagonal), and
+//! refinement, which splits edges at their midpoints, keeps their shape while it resolves
+//! the penumbrae there. So before the split, the lines' segments and the face's edges are
+//! cut at midpoints, recursively, while a piece is longer than twice its middle's distance
+//! to the face's boundary (segments) or to the lines' points (edges), and longer than twice
+//! the refinement's shortest split edge: the pieces then shrink toward where the line comes
+//! near, as the triangles must, and the triangulation's are about as wide as long.
+//! An edge is graded from the points of all its faces (its parameters are canonical, from
+//! its low vertex), and only where every face on it has lines, so both faces split it at the
+//! same points and a face without lines gets no fan of slivers.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+
+use crate::mesh::{Prepared, NONE};
+use crate::visibility::{Discontinuity, FaceRef, TracePoint, INTERSECTION};
+
+/// Splits the intersection and contact segments of `discs` in place and returns the extra
+/// edge splits, (instance, welded edge) → canonical parameters (unsorted). `min_len`: no
+/// piece is split below twice this (the refinement's shortest split edge).
+pub fn grade_cuts(
+    discs: &mut Vec<Discontinuity>,
+    prepared: &Prepared,
+    min_len: f64,
+) -> BTreeMap<(u32, u32), Vec<f64>> {
+    // Per face with lines: its lines' points (after their split).
+    let mut points: BTreeMap<FaceRef, Vec<DVec3>> = BTreeMap::new();
+    let mut graded = Vec::with_capacity(discs.len());
+    for d in discs.drain(..) {
+        if d.light != INTERSECTION {
+            graded.push(d);
+            continue;
+        }
+        let mesh = &prepared.instances[d.receiver.instance as usize];
+        let tri = mesh.face_positions(d.receiver.face as usize);
+        let to_boundary = |p: DVec3| {
+            (0..3)
+                .map(|k| segment_distance(p, tri[k], tri[(k + 1) % 3]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (a, b) = (d.a.position(), d.b.position());
+        let cuts = bisect(a, b, &to_boundary, min_len);
+        let face_points = points.entry(d.receiver).or_default();
+        face_points.push(a);
+        face_points.push(b);
+        let mut ends: Vec<TracePoint> = Vec::with_capacity(cuts.len() + 2);
+        ends.push(d.a.clone());
+        for s in cuts {
+            let p = a + (b - a) * s;
+            face_points.push(p);
+            ends.push(TracePoint::Interior(p));
+        }
+        ends.push(d.b.clone());
+        for w in ends.windows(2) {
+            graded.push(Discontinuity {
+                receiver: d.receiver,
+                a: w[0].clone(),
+                b: w[1].clone(),
+                light: INTERSECTION,
+            });
+        }
+    }
+    *discs = graded;
+
+    let mut splits: BTreeMap<(u32, u32), Vec<f64>> = BTreeMap::new();
+    let mut edges: Vec<(u32, u32)> = points
+        .keys()
+        .flat_map(|r| {
+            let mesh = &prepared.instances[r.instance as usize];
+            mesh.topology.face_edges[r.face as usize]
+                .into_iter()
+                .filter(|&e| e != NONE)
+                .map(move |e| (r.instance, e))
+        })
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    for (instance, e) in edges {
+        let mesh = &prepared.instances[instance as usize];
+        let mut near: Vec<DVec3> = Vec::new();
+        let every_face_has_lines =
+            mesh.topology.faces_of_edge(e).iter().all(|&face| {
+                match points.get(&FaceRef { instance, face }) {
+                    Some(ps) => {
+                        near.extend_from_slice(ps);
+                        true
+                    }
+                    None => false,
+                }
+            });
+        if !every_face_has_lines {
+            continue;
+        }
+        let v = mesh.topology.edges[e as usize].v;
+        let (lo, hi) = (
+            mesh.weld.positions[v[0] as usize],
+            mesh.weld.positions[v[1] as usize],
+        );
+        let to_lines = |p: DVec3| {
+            near.iter()
+                .map(|q| p.distance(*q))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let ts = bisect(lo, hi, &to_lines, min_len);
+        if !ts.is_empty() {
+            splits.insert((instance, e), ts);
+        }
+    }
+    splits
+}
+
+/// The parameters (in (0, 1), increasing) where segment `a`–`b` is cut at midpoints,
+/// recursively, while a piece is longer than twice `distance` of its middle and than
+/// `2 min_len`.
+fn bisect(a: DVec3, b: DVec3, distance: &dyn Fn(DVec3) -> f64, min_len: f64) -> Vec<f64> {
+    let len = a.distance(b);
+    let mut out = Vec::new();
+    let mut pieces = vec![(0.0f64, 1.0f64)];
+    while let Some((s0, s1)) = pieces.pop() {
+        let piece = (s1 - s0) * len;
+        let mid = 0.5 * (s0 + s1);
+        if piece > 2.0 * min_len && piece > 2.0 * distance(a + (b - a) * mid) {
+            out.push(mid);
+            pieces.push((s0, mid));
+            pieces.push((mid, s1));
+        }
+    }
+    out.sort_by(f64::total_cmp);
+    out
+}
+
+/// Distance from `p` to segment `a`–`b`.
+fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let d = b - a;
+    let l2 = d.length_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + d * t)
+}
