@@ -1,7 +1,13 @@
-//! Intersection lines of interpenetrating faces (parts of one asset pushed into each other:
-//! a tree's trunk in its crown, suzanne's eyes). A receiving face pierced by another
-//! component's face gets the intersection segment as a boundary: beyond it the face is
-//! inside the other part, and a triangle straddling it would take one value for both sides.
+//! Intersection and contact lines. A receiving face pierced by another component's face
+//! (parts of one asset pushed into each other: a tree's trunk in its crown, suzanne's eyes)
+//! gets the intersection segment as a boundary: beyond it the face is inside the other part,
+//! and a triangle straddling it would take one value for both sides. A face resting on the
+//! receiver's plane along an edge (a block standing on the floor) gives that edge, the
+//! **contact line**: under the block the floor sees nothing, beside it the light, a jump of
+//! no width that the soft refinement would otherwise chase down to its shortest edges.
+//! "On the plane" means within ε (see [`intersection_segments`] for the cases); coplanar
+//! faces, faces touching at a point, contacts of a component with itself and contacts from
+//! behind a closed receiver (inside its own body) make no line.
 //! Where the segment ends on the receiver's own edge, the point comes from that edge and the
 //! other face's plane alone, so the neighbour across the edge splits it identically.
 
@@ -333,6 +339,37 @@ mod tests {
                 (pair[1].1, pair[1].2, pair[1].3)
             );
         }
+    }
+
+    /// Two unit boxes overlapping by half in x and z, tops and bottoms in the same planes:
+    /// each box's sides end in the plane of the other's top from below, inside the other's
+    /// body, so the closed tops get no contact lines (the top of one inside the other's
+    /// outline is the other's top too: nothing there is hidden). The sides pierce each
+    /// other's sides: those lines are kept.
+    #[test]
+    fn a_face_touching_a_closed_receiver_from_behind_makes_no_line() {
+        let (ap, at) = cube(DVec3::ZERO, 1.0);
+        let (bp, bt) = cube(DVec3::new(0.5, 0.0, 0.5), 1.0);
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&ap, &at, 0.0),
+                prepare_instance(&bp, &bt, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1], &[0, 1], 10.0);
+        let mut sides = 0;
+        for g in 0..faces.faces.len() as u32 {
+            let n = faces.prepared.instances[faces.faces[g as usize].instance as usize]
+                .face_normals[faces.faces[g as usize].face as usize];
+            let segments = intersection_segments(&faces, g, EPS);
+            if n.y.abs() > 0.5 {
+                assert!(segments.is_empty(), "face {g} (normal {n}): {segments:?}");
+            } else {
+                sides += segments.len();
+            }
+        }
+        assert!(sides > 0, "the sides pierce each other");
     }
 
     /// A horizontal unit square at y = 0 pierced by a wall x = 0.5 of two triangles whose

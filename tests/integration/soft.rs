@@ -523,16 +523,12 @@ fn cornell_floor_is_split_along_each_block_footprint() {
         .position(|i| i.triangles.len() == 2 && i.positions.iter().all(on_floor))
         .expect("the floor");
     let outputs = crate::robust::output_triangles(&scene, &bake, 0);
-    let floor_tris: Vec<[DVec3; 3]> = outputs
+    let floor_valued = &outputs
         .iter()
         .find(|(i, _)| *i == floor)
-        .map(|(_, t)| t.iter().map(|(p, _)| *p).collect())
-        .expect("the floor is baked");
-    assert!(
-        floor_tris.len() < 774,
-        "{} floor triangles",
-        floor_tris.len()
-    );
+        .expect("the floor is baked")
+        .1;
+    let floor_tris: Vec<[DVec3; 3]> = floor_valued.iter().map(|(p, _)| *p).collect();
     // The floor's output edges, once each by their ends' positions.
     let key = |p: DVec3| p.to_array().map(f64::to_bits);
     let mut edges: Vec<([u64; 3], [u64; 3], DVec3, DVec3)> = floor_tris
@@ -572,8 +568,39 @@ fn cornell_floor_is_split_along_each_block_footprint() {
                 "footprint side {p} – {q}: {covered} of {side} on floor edges"
             );
         }
+        // Each side shaded on its own: dark under the block right up to the footprint,
+        // lit beside it on the side facing the light (with shared vertices along the
+        // footprint, one side took the other's values there).
+        let inside = |x: DVec3| {
+            (0..4).all(|k| {
+                let (p, q) = (corners[k], corners[(k + 1) % 4]);
+                (q.x - p.x) * (x.z - p.z) - (q.z - p.z) * (x.x - p.x) > 0.0
+            })
+        };
+        let (mut under, mut lit_beside) = (0, 0);
+        for (t, values) in floor_valued {
+            let c = (t[0] + t[1] + t[2]) / 3.0;
+            if inside(c) {
+                under += 1;
+                assert!(
+                    values.iter().all(|&v| v < 1e-3),
+                    "under a block: {values:?}"
+                );
+            } else if (0..3).any(|k| inside_or_on(&corners, t[k]) && values[k] > 0.3) {
+                lit_beside += 1;
+            }
+        }
+        assert!(
+            under > 0 && lit_beside > 0,
+            "{under} under, {lit_beside} lit beside"
+        );
     }
     assert_eq!(blocks, 2);
+    assert!(
+        floor_tris.len() < 774,
+        "{} floor triangles",
+        floor_tris.len()
+    );
 
     let dir = tempdir();
     let (o2, o1) = (dir.path().join("t2.glb"), dir.path().join("t1.glb"));
@@ -605,4 +632,15 @@ fn cornell_floor_is_split_along_each_block_footprint() {
         "boundary {bi} → {bo}"
     );
     assert_eq!(no, ni);
+}
+
+/// Whether `x` lies within 1e-6 of the convex polygon `corners` (counter-clockwise in x, z)
+/// or inside it.
+fn inside_or_on(corners: &[epsbake::geom::DVec3], x: epsbake::geom::DVec3) -> bool {
+    let n = corners.len();
+    (0..n).all(|k| {
+        let (p, q) = (corners[k], corners[(k + 1) % n]);
+        let cross = (q.x - p.x) * (x.z - p.z) - (q.z - p.z) * (x.x - p.x);
+        cross > -1e-6 * p.distance(q)
+    })
 }
