@@ -146,3 +146,97 @@ fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
     };
     p.distance(a + d * t)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::prepare_instance;
+    use crate::mesh::topology::tests::cube;
+    use crate::visibility::{intersection_boundaries, SceneFaces};
+
+    /// A 0.6 box and a 0.4 box resting on a 2 × 2 plate of two triangles (diagonal
+    /// x = −z), one on each side of the diagonal, the first's corner (0.3, −0.35) 0.035
+    /// from it, and a third plate triangle beside the second (no lines on it). The footprint's sides and the plate's edges are bisected: every
+    /// piece within twice its middle's distance to the face's boundary (sides) or to the
+    /// lines' points (edges) or within twice `min_len`, shorter toward the near corner;
+    /// the edge shared with the third triangle is left alone; the sides still cover the
+    /// footprints exactly.
+    #[test]
+    fn pieces_shrink_toward_the_lines_and_only_where_every_face_has_lines() {
+        let v = DVec3::new;
+        let plate = [
+            v(-1., 0., -1.),
+            v(1., 0., -1.),
+            v(1., 0., 1.),
+            v(-1., 0., 1.),
+            v(3., 0., -1.),
+        ];
+        let (bp, bt) = cube(v(-0.3, 0.0, -0.95), 0.6);
+        let (cp, ct) = cube(v(0.4, 0.0, 0.4), 0.4);
+        let prepared = Prepared {
+            instances: vec![
+                prepare_instance(&plate, &[[0, 1, 3], [1, 2, 3], [1, 4, 2]], 0.0),
+                prepare_instance(&bp, &bt, 0.0),
+                prepare_instance(&cp, &ct, 0.0),
+            ],
+            ..Default::default()
+        };
+        let faces = SceneFaces::new(&prepared, &[0, 1, 2], &[0, 1, 2], 10.0);
+        let (mut discs, _) = intersection_boundaries(&faces, 0.01);
+        discs.retain(|d| d.receiver.instance == 0);
+        let before: f64 = discs
+            .iter()
+            .map(|d| d.a.position().distance(d.b.position()))
+            .sum();
+        assert!((before - 4.0).abs() < 1e-9, "{before}");
+        let min_len = 0.01;
+        let splits = grade_cuts(&mut discs, &prepared, min_len);
+        let after: f64 = discs
+            .iter()
+            .map(|d| d.a.position().distance(d.b.position()))
+            .sum();
+        assert!((after - before).abs() < 1e-9, "{before} → {after}");
+        assert!(discs.len() > 3, "the sides are split: {}", discs.len());
+        let mesh = &prepared.instances[0];
+        let shared = mesh.topology.find_edge(1, 2).unwrap();
+        assert!(!splits.contains_key(&(0, shared)), "{splits:?}");
+        let diagonal = mesh.topology.find_edge(1, 3).unwrap();
+        assert!(splits.contains_key(&(0, diagonal)), "{splits:?}");
+        let points: Vec<DVec3> = discs
+            .iter()
+            .flat_map(|d| [d.a.position(), d.b.position()])
+            .collect();
+        let to_lines = |p: DVec3| {
+            points
+                .iter()
+                .map(|q| p.distance(*q))
+                .fold(f64::INFINITY, f64::min)
+        };
+        for (&(_, e), ts) in &splits {
+            let ends = mesh.topology.edges[e as usize]
+                .v
+                .map(|w| mesh.weld.positions[w as usize]);
+            let mut ts = ts.clone();
+            ts.sort_by(f64::total_cmp);
+            let cuts: Vec<f64> = std::iter::once(0.0).chain(ts).chain([1.0]).collect();
+            for w in cuts.windows(2) {
+                let (a, b) = (ends[0].lerp(ends[1], w[0]), ends[0].lerp(ends[1], w[1]));
+                let (piece, mid) = (a.distance(b), (a + b) * 0.5);
+                assert!(
+                    piece <= 2.0 * min_len + 1e-12 || piece <= 2.0 * to_lines(mid) + 1e-12,
+                    "edge {e}: piece {piece} at {mid}, {} from the lines",
+                    to_lines(mid)
+                );
+            }
+        }
+        // Toward the corner near the diagonal the diagonal's pieces are shorter.
+        let mut ts = splits[&(0, diagonal)].clone();
+        ts.extend([0.0, 1.0]);
+        ts.sort_by(f64::total_cmp);
+        let gaps: Vec<f64> = ts.windows(2).map(|w| w[1] - w[0]).collect();
+        let (shortest, longest) = gaps.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), g| {
+            (lo.min(*g), hi.max(*g))
+        });
+        assert!(longest > 4.0 * shortest, "{ts:?}");
+    }
+}
