@@ -4,7 +4,9 @@
 //! duplicated where neighbouring triangles disagree, which keeps the jump sharp — along cast
 //! shadows and along the terminator of curved models alike. Area lights and soft suns get
 //! their exact value per output vertex ([`super::soft`]), and the triangles are then refined
-//! where interpolation misses it by more than the tolerance ([`super::refine`]).
+//! where interpolation misses it by more than the tolerance ([`super::refine`]); along
+//! intersection and contact lines (graded first, `super::grade`) their vertices are split
+//! per side, each shaded inside its own side (`split_at_cuts`).
 
 use std::collections::BTreeMap;
 

@@ -8,7 +8,8 @@
 //! (bit patterns), so the neighbour across an edge — even one holding duplicated vertices
 //! where a hard shadow jumps — sees the same mark and splits at the bit-identical midpoint:
 //! the output stays crack-free, with no T-junctions; the value at that midpoint is each
-//! side's own where the sides hold their own vertices (a crease, a hard shadow's jump), and
+//! side's own where the sides hold their own vertices (a crease, a hard shadow's jump, a
+//! contact or intersection line: sides told apart by their region), and
 //! points on a triangle's boundary are evaluated just inside it ([`inset`]). Each triangle
 //! is re-triangulated by its number of marked edges (1: two triangles, 2: three, 3: four).
 //! Levels repeat up to a depth, and edges shorter than 2ε or a thousandth of the scene
@@ -51,7 +52,8 @@ impl RefineOptions {
     pub const MAX_DEPTH: u32 = 10;
     /// Shortest edge split at the default tolerance, as a fraction of the scene diagonal (and
     /// at least 2ε), in proportion to the tolerance: where penumbrae close to nothing
-    /// (contact lines, creases whose two faces share vertices but see the light differently)
+    /// (creases whose two faces share vertices but see the light differently; contact lines
+    /// have their own edge and vertices, see [`ReceivingSide`])
     /// the value jumps at any scale, so interpolation misses it by more than any tolerance in
     /// a strip along the jump as wide as the shortest edges; the error it leaves is in
     /// proportion to that width, so the width follows the tolerance (at a fixed floor, a
