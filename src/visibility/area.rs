@@ -53,7 +53,11 @@
 //! both ends). Each corner traces the EV swaths of just the edges it is extremal for, so a
 //! disk or soft sun costs about two hard bakes whatever its corner count; a soft sun's
 //! corners are directions (parallel families). From [`AreaEvents::Corners`] up; their VE
-//! wedges and EEE swaths are not traced (the refinement places vertices along them).
+//! wedges are not traced (the refinement places vertices along them). With
+//! [`AreaEvents::All`], a finite one's EEE swaths are ([`outline_eee`]): on the smooth
+//! outline they are the lines through it meeting two occluder edges, so each pair is traced
+//! on just the polygon edges that reach the region of the emitter's plane whose lines meet
+//! both within them, not on every edge; a soft sun's are not.
 //!
 //! Not covered: events with no generator on the emitter; the refinement places vertices
 //! along them.
@@ -90,13 +94,15 @@ pub enum AreaEvents {
 }
 
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
-/// and distant ones get only the EV events of the penumbra and umbra outlines (each edge
-/// traced from its extremal corners).
+/// and distant ones get the EV events of the penumbra and umbra outlines (each edge traced
+/// from its extremal corners), and with [`AreaEvents::All`] the finite ones the EEE swaths
+/// of their edges where the outline's lines meet both edges.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
 /// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
 /// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
-/// outlines' EV events of the others, tagged with its light index, in a deterministic order
+/// outlines' EV events of the others (with [`AreaEvents::All`] also a finite one's EEE
+/// swaths), tagged with its light index, in a deterministic order
 /// (light; EV: corner, occluder, edge; then VE: emitter edge, occluder, vertex; then EEE:
 /// emitter edge, edge pair).
 pub fn area_boundaries(
@@ -121,7 +127,8 @@ pub fn area_boundaries(
 
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
 /// `events` asks, the VE wedges and the EEE swaths of its edges. Distant emitters and emitters
-/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines alone ([`outline_events`]).
+/// with more than [`MAX_EVENT_CORNERS`] corners: the outlines ([`outline_events`]), then
+/// with [`AreaEvents::All`] a finite one's EEE swaths ([`outline_eee`]).
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
@@ -153,6 +160,7 @@ fn light_events(
             LightKind::Disk { .. } | LightKind::SoftSun { .. }
         );
         outline_events(faces, occluders, &e, regular, &casts, l, eps, all, stats);
+        outline_eee(faces, occluders, &e, events, &casts, l, eps, all, stats);
         return;
     }
     let corners = e.corners();
@@ -191,21 +199,28 @@ fn light_events(
     }
     let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
     let candidates = all_eee_candidates(faces, occluders, &edges, e.direction, &casts, &vee, eps);
+    trace_eee_candidates(faces, &edges, e.direction, &candidates, l, eps, all, stats);
+}
+
+/// Traces the EEE swaths `candidates` (emitter edge in `edges`, lit side `away`, E1, E2) of
+/// light `l` in parallel, appending the segments and counters in the candidates' order.
+#[allow(clippy::too_many_arguments)]
+fn trace_eee_candidates(
+    faces: &SceneFaces,
+    edges: &[(DVec3, DVec3)],
+    away: DVec3,
+    candidates: &[EeeCandidate],
+    l: u32,
+    eps: f64,
+    all: &mut Vec<Discontinuity>,
+    stats: &mut VisibilityStats,
+) {
     let (found, found_stats) = candidates
         .par_iter()
         .map(|&(k, e1, e2)| {
             let mut st = VisibilityStats::default();
             let mut out = Vec::new();
-            trace_eee(
-                faces,
-                edges[k],
-                e.direction,
-                [e1, e2],
-                l,
-                eps,
-                &mut st,
-                &mut out,
-            );
+            trace_eee(faces, edges[k], away, [e1, e2], l, eps, &mut st, &mut out);
             (out, st)
         })
         .reduce(
@@ -218,6 +233,214 @@ fn light_events(
         );
     all.extend(found);
     *stats += found_stats;
+}
+
+/// With [`AreaEvents::All`], the EEE swaths of a finite emitter with many corners (a disk, a
+/// large polygon; not a soft sun), whose
+/// edges stand for a smooth outline: there the events are the lines through the outline
+/// that meet two occluder edges, so each pair is traced only on the few edges that reach
+/// the region of the emitter's plane from which the line meeting both meets them within
+/// them ([`outline_eee_edges`]) and have a window ([`Eee::windows`]), not on every edge.
+/// The pairs: [`outline_eee_pairs`]. Traced as a polygon's ([`trace_eee_candidates`]), in
+/// the order (emitter edge, E1, E2).
+#[allow(clippy::too_many_arguments)]
+fn outline_eee(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    e: &Emitter,
+    events: AreaEvents,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    l: u32,
+    eps: f64,
+    all: &mut Vec<Discontinuity>,
+    stats: &mut VisibilityStats,
+) {
+    let corners = e.corners();
+    let n = corners.len();
+    if events < AreaEvents::All || e.distant || n < 3 {
+        return;
+    }
+    let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+    let pairs = outline_eee_pairs(faces, occluders, &bounding_rectangle(e), casts, eps);
+    let mut candidates: Vec<EeeCandidate> = pairs
+        .par_iter()
+        .flat_map_iter(|&(a, b)| {
+            let ends = [a, b].map(|x| edge_ends(faces, x));
+            let edges = &edges;
+            outline_eee_edges(&corners, ends, eps)
+                .into_iter()
+                .filter(move |&k| {
+                    Eee::new(faces, edges[k], e.direction, [a, b], eps)
+                        .is_some_and(|s| !s.windows().is_empty())
+                })
+                .map(move |k| (k, a, b))
+        })
+        .collect();
+    candidates.sort_unstable();
+    trace_eee_candidates(faces, &edges, e.direction, &candidates, l, eps, all, stats);
+}
+
+/// The ends of occluder edge `x` (an [`Element::Edge`]; a vertex's position twice).
+fn edge_ends(faces: &SceneFaces, x: Element) -> [DVec3; 2] {
+    match x {
+        Element::Edge { instance, edge } => {
+            let mesh = &faces.prepared.instances[instance as usize];
+            mesh.topology.edges[edge as usize]
+                .v
+                .map(|w| mesh.weld.positions[w as usize])
+        }
+        Element::Vertex { instance, vertex } => {
+            [faces.prepared.instances[instance as usize].weld.positions[vertex as usize]; 2]
+        }
+    }
+}
+
+/// The rectangle of emitter `e`'s plane that bounds its polygon (in its own axes).
+fn bounding_rectangle(e: &Emitter) -> [DVec3; 4] {
+    let (mut lo, mut hi) = (glam::DVec2::splat(f64::MAX), glam::DVec2::splat(f64::MIN));
+    for p in &e.polygon {
+        (lo, hi) = (lo.min(*p), hi.max(*p));
+    }
+    [(lo.x, lo.y), (hi.x, lo.y), (hi.x, hi.y), (lo.x, hi.y)]
+        .map(|(x, y)| e.origin + e.ex * x + e.ey * y)
+}
+
+/// Every pair of casting occluder edges (E1 < E2, sharing no vertex) that may have an EEE
+/// swath from some point of the emitter's bounding rectangle `rect`: both silhouettes from
+/// some point of it (the status changes only across an edge's faces' planes: constant over
+/// the rectangle unless one crosses it, else decided at a corner), the nearer inside the
+/// hull of the rectangle and the farther (it lies on a segment from the emitter to it).
+/// Sorted, deduplicated.
+fn outline_eee_pairs(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    rect: &[DVec3; 4],
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    eps: f64,
+) -> Vec<(Element, Element)> {
+    let silhouette_somewhere = |[p, q]: [DVec3; 2], opposite: &[DVec3]| {
+        let crossed = opposite.iter().any(|&o| {
+            let n = (q - p).cross(o - p);
+            let side = rect.map(|x| n.dot(x - p));
+            side.iter().any(|&v| v >= 0.0) && side.iter().any(|&v| v <= 0.0)
+        });
+        crossed
+            || rect.iter().any(|&x| {
+                classify_silhouette(p, q, opposite, &LineFamily::Point { pos: x }, eps)
+                    == EdgeRole::Generator
+            })
+    };
+    let mut capable: Vec<(Element, [DVec3; 2])> = Vec::new();
+    for &i in occluders {
+        let mesh = &faces.prepared.instances[i];
+        let found: Vec<_> = (0..mesh.topology.edges.len() as u32)
+            .into_par_iter()
+            .filter_map(|e| {
+                let (ends, opposite) = mesh.edge_and_opposite_corners(e);
+                (casts(ends[0], ends[1]) && silhouette_somewhere(ends, &opposite)).then_some((
+                    Element::Edge {
+                        instance: i as u32,
+                        edge: e,
+                    },
+                    ends,
+                ))
+            })
+            .collect();
+        capable.extend(found);
+    }
+    capable.sort_by_key(|c| c.0);
+    capable.dedup_by_key(|c| c.0);
+    let ends_of = |e: Element| match e {
+        Element::Edge { instance, edge } => {
+            faces.prepared.instances[instance as usize].topology.edges[edge as usize].v
+        }
+        Element::Vertex { .. } => [NONE; 2],
+    };
+    let mut out: Vec<(Element, Element)> = capable
+        .par_iter()
+        .flat_map_iter(|&(e1, [a, b])| {
+            let shaft = Hull::of(&[rect[0], rect[1], rect[2], rect[3], a, b], eps);
+            let mut near: Vec<Element> = Vec::new();
+            faces.bvh.query_where(
+                |bx| shaft.overlaps(bx),
+                |g| {
+                    if !faces.is_occluder[g as usize] {
+                        return;
+                    }
+                    let r = faces.faces[g as usize];
+                    let topo = &faces.prepared.instances[r.instance as usize].topology;
+                    near.extend(
+                        topo.face_edges[r.face as usize]
+                            .iter()
+                            .filter(|&&edge| edge != NONE)
+                            .map(|&edge| Element::Edge {
+                                instance: r.instance,
+                                edge,
+                            }),
+                    );
+                },
+            );
+            near.sort_unstable();
+            near.dedup();
+            let (capable, ends_of) = (&capable, &ends_of);
+            near.into_iter().filter_map(move |e2| {
+                capable.binary_search_by_key(&e2, |c| c.0).ok()?;
+                let (Element::Edge { instance: i1, .. }, Element::Edge { instance: i2, .. }) =
+                    (e1, e2)
+                else {
+                    return None;
+                };
+                let (v1, v2) = (ends_of(e1), ends_of(e2));
+                // Edges through one vertex: their lines all pass through it (a VE wedge).
+                if e2 == e1 || (i1 == i2 && v1.iter().any(|v| v2.contains(v))) {
+                    return None;
+                }
+                Some((e1.min(e2), e1.max(e2)))
+            })
+        })
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The edges of the convex outline `corners` (edge k: corners k, k + 1) that reach the
+/// region of its plane from which the line meeting the lines of `edges` meets both within
+/// them: those with an end inside, or crossed by the region's boundary (the planes through
+/// an end of one edge and the other edge, where the line passes that end). Sorted.
+fn outline_eee_edges(corners: &[DVec3], edges: [[DVec3; 2]; 2], eps: f64) -> Vec<usize> {
+    let inside = |x: DVec3| -> bool {
+        let n = edges.map(|[a, b]| (a - x).cross(b - x));
+        let d = n[0].cross(n[1]);
+        // No single line (the planes coincide): kept, the windows decide.
+        if !(d.length() > 1e-9 * n[0].length() * n[1].length()) {
+            return true;
+        }
+        let dir = d.normalize();
+        edges.iter().all(|&e| {
+            let slack = eps / (e[1] - e[0]).length();
+            closest_on_lines(x, dir, e).is_none_or(|(_, u)| u >= -slack && u <= 1.0 + slack)
+        })
+    };
+    let mut planes: Vec<(DVec3, DVec3)> = Vec::with_capacity(4);
+    for i in 0..2 {
+        let [a, b] = edges[1 - i];
+        for v in edges[i] {
+            planes.push(((a - v).cross(b - v), v));
+        }
+    }
+    let n = corners.len();
+    let ins: Vec<bool> = corners.iter().map(|&x| inside(x)).collect();
+    (0..n)
+        .filter(|&k| {
+            let (x0, x1) = (corners[k], corners[(k + 1) % n]);
+            ins[k]
+                || ins[(k + 1) % n]
+                || planes
+                    .iter()
+                    .any(|&(m, v)| m.dot(x0 - v) * m.dot(x1 - v) <= 0.0)
+        })
+        .collect()
 }
 
 /// Sine of the angle between two planes through an occluder edge under which two corners of
@@ -2894,6 +3117,91 @@ mod tests {
             let at = |k: f64| slot[0] + (slot[1] - slot[0]) * k;
             let (segs, st, ends) = slot_trace(slot, [at(a), at(b)], strip_y);
             assert_slot_trace(&segs, &st, ends);
+        }
+    }
+
+    #[test]
+    fn disk_eee_swaths_are_its_edges_swaths_where_lines_meet_both_edges() {
+        // The skew sheets, and a sheet and a turned box, under a disk of diameter 2 (a
+        // 100-odd-gon): with `all` its outline's EEE swaths are traced after the outlines'
+        // events (none before), and trying each pair on just the edges that reach its region
+        // loses nothing: the same segments as every pair the complete source finds on every
+        // edge, traced alike.
+        let [sheet1, sheet2] = skew_sheets();
+        let (sin, cos) = 0.4f64.sin_cos();
+        let cube: Vec<DVec3> = (0..8)
+            .map(|k| {
+                let (x, y, z) = (
+                    if k & 1 == 0 { -0.3 } else { 0.3 },
+                    if k & 2 == 0 { 0.8 } else { 1.4 },
+                    if k & 4 == 0 { -0.3 } else { 0.3 },
+                );
+                DVec3::new(cos * x + sin * z - 0.6, y, -sin * x + cos * z)
+            })
+            .collect();
+        let scenes = [
+            prepared_exact(&[square(10.0, 0.0), sheet1.clone(), sheet2]),
+            prepared_exact(&[square(10.0, 0.0), sheet1, (cube, cube_triangles())]),
+        ];
+        let disk = light(LightKind::Disk { diameter: 2.0 }, DVec3::new(0.0, 3.0, 0.0));
+        let e = Emitter::of(&disk, EEE_EPS).unwrap();
+        let corners = e.corners();
+        let n = corners.len();
+        assert!(n > MAX_EVENT_CORNERS, "{n}");
+        let edges: Vec<(DVec3, DVec3)> =
+            (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+        let offset = e.direction.dot(e.origin);
+        let beyond = |p: DVec3| e.direction.dot(p) - offset > EEE_EPS;
+        let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
+        let lights = [disk];
+        for (s, p) in scenes.iter().enumerate() {
+            let occluders = [1, 2];
+            let faces = SceneFaces::new(p, &[0], &occluders, 30.0);
+            let (outlines, _) = area_boundaries(
+                &faces,
+                &occluders,
+                &lights,
+                AreaEvents::CornersAndEdges,
+                EEE_EPS,
+            );
+            let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, EEE_EPS);
+            assert!(
+                st.eee_swaths > 0 && st.eee_segments > 0,
+                "scene {s}: {st:?}"
+            );
+            assert_eq!(all[..outlines.len()], outlines[..], "scene {s}");
+            let eee = &all[outlines.len()..];
+            assert_eq!(eee.len() as u64, st.eee_segments);
+            assert!(eee.iter().all(|d| d.receiver.instance == 0));
+            let candidates = all_eee_candidates(
+                &faces,
+                &occluders,
+                &edges,
+                e.direction,
+                &casts,
+                &[],
+                EEE_EPS,
+            );
+            let (mut every, mut every_st) = (Vec::new(), VisibilityStats::default());
+            trace_eee_candidates(
+                &faces,
+                &edges,
+                e.direction,
+                &candidates,
+                0,
+                EEE_EPS,
+                &mut every,
+                &mut every_st,
+            );
+            assert_eq!(eee, &every[..], "scene {s}");
+            assert_eq!(
+                (st.eee_candidates, st.eee_swaths, st.e4_lines),
+                (
+                    every_st.eee_candidates,
+                    every_st.eee_swaths,
+                    every_st.e4_lines
+                )
+            );
         }
     }
 
