@@ -2268,6 +2268,32 @@ mod tests {
         crate::scene::testutil::downward_area_light(kind, at)
     }
 
+    /// A merged emissive polygon of 12 corners at height 2, facing down, not convex.
+    fn star_polygon() -> Light {
+        Light {
+            kind: LightKind::Polygon,
+            polygon: (0..12)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / 12.0;
+                    let r = if k % 2 == 0 { 0.5 } else { 0.3 };
+                    DVec3::new(r * t.cos(), 2.0, -r * t.sin())
+                })
+                .collect(),
+            ..light(LightKind::Polygon, DVec3::new(0.0, 2.0, 0.0))
+        }
+    }
+
+    /// A seeded xorshift stream of uniform values in [−1, 1): the tests' random cases,
+    /// the same on every run.
+    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
     /// A horizontal square [−h, h]² at height y, as two triangles.
     fn square(h: f64, y: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
         let p = vec![
@@ -2567,24 +2593,8 @@ mod tests {
             ..light(LightKind::Directional, DVec3::ZERO)
         };
         // A merged emissive polygon of 12 corners, not convex (compared corner by corner).
-        let star = Light {
-            kind: LightKind::Polygon,
-            polygon: (0..12)
-                .map(|k| {
-                    let t = std::f64::consts::TAU * k as f64 / 12.0;
-                    let r = if k % 2 == 0 { 0.5 } else { 0.3 };
-                    DVec3::new(r * t.cos(), 2.0, -r * t.sin())
-                })
-                .collect(),
-            ..light(LightKind::Polygon, DVec3::new(0.0, 2.0, 0.0))
-        };
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rand = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let star = star_polygon();
+        let mut rand = xorshift(0x2545_f491_4f6c_dd1d);
         for (l, regular) in [(&disk, true), (&sun, true), (&star, false)] {
             let e = Emitter::of(l, EPS).unwrap();
             let outline = Outline::new(&e, regular);
@@ -2904,24 +2914,8 @@ mod tests {
             ..light(LightKind::Directional, DVec3::ZERO)
         };
         // A merged emissive polygon of 12 corners, not convex.
-        let star = Light {
-            kind: LightKind::Polygon,
-            polygon: (0..12)
-                .map(|k| {
-                    let t = std::f64::consts::TAU * k as f64 / 12.0;
-                    let r = if k % 2 == 0 { 0.5 } else { 0.3 };
-                    DVec3::new(r * t.cos(), 2.0, -r * t.sin())
-                })
-                .collect(),
-            ..light(LightKind::Polygon, DVec3::new(0.0, 2.0, 0.0))
-        };
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rand = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let star = star_polygon();
+        let mut rand = xorshift(0x9e37_79b9_7f4a_7c15);
         let reach = 10.0;
         // (light, regular, whether its cones are often partial, often merged)
         for (l, regular, partial_too, merged_too) in [
