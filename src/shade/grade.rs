@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 
 use glam::DVec3;
 
+use crate::geom::segment_distance;
 use crate::mesh::{Prepared, NONE};
 use crate::visibility::{Discontinuity, FaceRef, TracePoint, INTERSECTION};
 
@@ -133,18 +134,6 @@ fn bisect(a: DVec3, b: DVec3, distance: &dyn Fn(DVec3) -> f64, min_len: f64) -> 
     }
     out.sort_by(f64::total_cmp);
     out
-}
-
-/// Distance from `p` to segment `a`–`b`.
-fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let d = b - a;
-    let l2 = d.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + d * t)
 }
 
 #[cfg(test)]

@@ -86,7 +86,7 @@ use super::{
     VisibilityStats,
 };
 use crate::accel::Ray;
-use crate::geom::Aabb;
+use crate::geom::{segment_distance, Aabb};
 use crate::mesh::NONE;
 use crate::scene::{Emitter, Light, LightKind};
 
@@ -897,7 +897,7 @@ fn cone_chords(
             let p = corner(from + j);
             let far = reach / (p - v).length().max(eps);
             let scale = if outline.distant { far } else { far.max(1.0) };
-            distance_to_segment(p, a, b) * scale <= 0.5 * eps
+            segment_distance(p, a, b) * scale <= 0.5 * eps
         })
     };
     let max_len = (n / 4).max(1);
@@ -1514,7 +1514,7 @@ impl<'a> Eee<'a> {
             };
             let pts = [a.t, tm, b.t].map(|t| self.point_on(t, g));
             if let [Some(pa), Some(pm), Some(pb)] = pts {
-                if distance_to_segment(pm, pa, pb) <= 0.5 * self.eps {
+                if segment_distance(pm, pa, pb) <= 0.5 * self.eps {
                     return;
                 }
             }
@@ -1537,8 +1537,8 @@ impl<'a> Eee<'a> {
         let tri = &self.faces.tris[g as usize];
         let k = (0..3)
             .min_by(|&i, &j| {
-                let di = distance_to_segment(p, tri[i], tri[(i + 1) % 3]);
-                let dj = distance_to_segment(p, tri[j], tri[(j + 1) % 3]);
+                let di = segment_distance(p, tri[i], tri[(i + 1) % 3]);
+                let dj = segment_distance(p, tri[j], tri[(j + 1) % 3]);
                 di.total_cmp(&dj)
             })
             .unwrap_or(0);
@@ -1831,17 +1831,6 @@ fn closest_on_lines(x: DVec3, dir: DVec3, [a, b]: [DVec3; 2]) -> Option<(f64, f6
         return None;
     }
     Some(((bb * ee - cc * dd) / den, (ee - bb * dd) / den))
-}
-
-fn distance_to_segment(p: DVec3, a: DVec3, b: DVec3) -> f64 {
-    let e = b - a;
-    let l2 = e.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(e) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + e * t)).length()
 }
 
 /// An EEE swath to trace: (emitter edge, E1, E2), E1 < E2.
@@ -2283,8 +2272,9 @@ mod tests {
         }
     }
 
-    /// A seeded xorshift stream of uniform values in [−1, 1): the tests' random cases,
-    /// the same on every run.
+    /// A seeded xorshift stream of uniform values in [−1, 1): the tests' random cases
+    /// (their cases were drawn from this stream; `geom::rng` draws others), the same on
+    /// every run.
     fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
         move || {
             seed ^= seed << 13;
@@ -2965,7 +2955,7 @@ mod tests {
                         let p = outline.corner_for((from + j) % n, v, reach);
                         let far = reach / (p - v).length();
                         let scale = if outline.distant { far } else { far.max(1.0) };
-                        assert!(distance_to_segment(p, a, b) * scale <= 0.5 * EPS);
+                        assert!(segment_distance(p, a, b) * scale <= 0.5 * EPS);
                     }
                 }
                 let want: Vec<i32> = grazed.iter().map(|&g| i32::from(g)).collect();
@@ -3301,7 +3291,7 @@ mod tests {
             })
             .collect();
         pts.windows(2)
-            .map(|w| (distance_to_segment(p, w[0].1, w[1].1), w[0].0))
+            .map(|w| (segment_distance(p, w[0].1, w[1].1), w[0].0))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap()
     }
@@ -3325,7 +3315,7 @@ mod tests {
             predicted(0.5 * (range.0 + range.1)).2,
             predicted(range.1).2,
         );
-        assert!(distance_to_segment(m, a, b) > 50.0 * EEE_EPS);
+        assert!(segment_distance(m, a, b) > 50.0 * EEE_EPS);
         let (mut length, mut t_min, mut t_max) = (0.0, f64::MAX, f64::MIN);
         for d in &segs {
             assert_eq!(d.receiver.instance, 0);
@@ -3466,7 +3456,7 @@ mod tests {
             })
             .collect();
         pts.windows(2)
-            .map(|w| (distance_to_segment(p, w[0].1, w[1].1), w[0].0))
+            .map(|w| (segment_distance(p, w[0].1, w[1].1), w[0].0))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap()
     }
@@ -3612,7 +3602,7 @@ mod tests {
         }
         // The trace is a curve: its ends' chord is far from its middle.
         let (a, m, b) = (ground(ta), ground(0.5 * (ta + tb)), ground(tb));
-        assert!(distance_to_segment(m, a, b) > 5.0 * BARS_EPS);
+        assert!(segment_distance(m, a, b) > 5.0 * BARS_EPS);
 
         let lights = [rect];
         let occluders = [1, 2, 3];
@@ -3632,7 +3622,7 @@ mod tests {
             let g = ground(ta + (tb - ta) * i as f64 / 400.0);
             let off = eee
                 .iter()
-                .map(|d| distance_to_segment(g, d.a.position(), d.b.position()))
+                .map(|d| segment_distance(g, d.a.position(), d.b.position()))
                 .fold(f64::MAX, f64::min);
             assert!(off <= BARS_EPS, "{g}: {off} from the EEE segments");
         }
