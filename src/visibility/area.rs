@@ -218,7 +218,7 @@ fn light_events(
     if !eee {
         return;
     }
-    let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+    let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
     let candidates = all_eee_candidates(faces, occluders, &edges, e.direction, &casts, &vee, eps);
     trace_eee_candidates(faces, &edges, e.direction, &candidates, l, eps, all, stats);
 }
@@ -228,7 +228,7 @@ fn light_events(
 #[allow(clippy::too_many_arguments)]
 fn trace_eee_candidates(
     faces: &SceneFaces,
-    edges: &[(DVec3, DVec3)],
+    edges: &[EmitterEdge],
     away: DVec3,
     candidates: &[EeeCandidate],
     l: u32,
@@ -256,14 +256,14 @@ fn trace_eee_candidates(
     *stats += found_stats;
 }
 
-/// With [`AreaEvents::All`], the EEE swaths of a finite emitter with many corners (a disk, a
-/// large polygon; not a soft sun), whose
-/// edges stand for a smooth outline: there the events are the lines through the outline
-/// that meet two occluder edges, so each pair is traced only on the few edges that reach
-/// the region of the emitter's plane from which the line meeting both meets them within
-/// them ([`outline_eee_edges`]) and have a window ([`Eee::windows`]), not on every edge.
-/// The pairs: [`outline_eee_pairs`]. Traced as a polygon's ([`trace_eee_candidates`]), in
-/// the order (emitter edge, E1, E2).
+/// With [`AreaEvents::All`], the EEE swaths of an emitter with many corners (a disk, a soft
+/// sun, a large polygon), whose edges stand for a smooth outline: there the events are the
+/// lines through the outline (a soft sun's: along its directions) that meet two occluder
+/// edges, so each pair is traced only on the few edges that reach the region of the
+/// emitter's plane from which the line meeting both meets them within them
+/// ([`outline_eee_edges`]) and have a window ([`Eee::windows`]), not on every edge. The
+/// pairs: [`outline_eee_pairs`]. Traced as a polygon's ([`trace_eee_candidates`]), in the
+/// order (emitter edge, E1, E2).
 #[allow(clippy::too_many_arguments)]
 fn outline_eee(
     faces: &SceneFaces,
@@ -276,19 +276,18 @@ fn outline_eee(
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
 ) {
-    let corners = e.corners();
-    let n = corners.len();
-    if events < AreaEvents::All || e.distant || n < 3 {
+    let corners = EmitterPoint::corners(e);
+    if events < AreaEvents::All || corners.len() < 3 {
         return;
     }
-    let edges: Vec<(DVec3, DVec3)> = (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
+    let edges = EmitterEdge::around(&corners);
     let pairs = outline_eee_pairs(faces, occluders, &bounding_rectangle(e), casts, eps);
     let mut candidates: Vec<EeeCandidate> = pairs
         .par_iter()
         .flat_map_iter(|&(a, b)| {
             let ends = [a, b].map(|x| edge_ends(faces, x));
             let edges = &edges;
-            outline_eee_edges(&corners, ends, eps)
+            outline_eee_edges(&corners, ends, e.direction, eps)
                 .into_iter()
                 .filter(move |&k| {
                     Eee::new(faces, edges[k], e.direction, [a, b], eps)
@@ -316,39 +315,40 @@ fn edge_ends(faces: &SceneFaces, x: Element) -> [DVec3; 2] {
     }
 }
 
-/// The rectangle of emitter `e`'s plane that bounds its polygon (in its own axes).
-fn bounding_rectangle(e: &Emitter) -> [DVec3; 4] {
+/// The rectangle of emitter `e`'s plane that bounds its polygon (in its own axes; a distant
+/// one's: of directions).
+fn bounding_rectangle(e: &Emitter) -> [EmitterPoint; 4] {
     let (mut lo, mut hi) = (glam::DVec2::splat(f64::MAX), glam::DVec2::splat(f64::MIN));
     for p in &e.polygon {
         (lo, hi) = (lo.min(*p), hi.max(*p));
     }
     [(lo.x, lo.y), (hi.x, lo.y), (hi.x, hi.y), (lo.x, hi.y)]
-        .map(|(x, y)| e.origin + e.ex * x + e.ey * y)
+        .map(|(x, y)| EmitterPoint::of(e, glam::DVec2::new(x, y)))
 }
 
 /// Every pair of casting occluder edges (E1 < E2, sharing no vertex) that may have an EEE
 /// swath from some point of the emitter's bounding rectangle `rect`: both silhouettes from
 /// some point of it (the status changes only across an edge's faces' planes: constant over
 /// the rectangle unless one crosses it, else decided at a corner), the nearer inside the
-/// hull of the rectangle and the farther (it lies on a segment from the emitter to it).
+/// hull of the rectangle and the farther (it lies on a segment from the emitter to it; a
+/// distant one's: of the farther and its moves beyond the scene toward the corners).
 /// Sorted, deduplicated.
 fn outline_eee_pairs(
     faces: &SceneFaces,
     occluders: &[usize],
-    rect: &[DVec3; 4],
+    rect: &[EmitterPoint; 4],
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
     eps: f64,
 ) -> Vec<(Element, Element)> {
     let silhouette_somewhere = |[p, q]: [DVec3; 2], opposite: &[DVec3]| {
         let crossed = opposite.iter().any(|&o| {
             let n = (q - p).cross(o - p);
-            let side = rect.map(|x| n.dot(x - p));
+            let side = rect.map(|x| x.side(n, p));
             side.iter().any(|&v| v >= 0.0) && side.iter().any(|&v| v <= 0.0)
         });
         crossed
             || rect.iter().any(|&x| {
-                classify_silhouette(p, q, opposite, &LineFamily::Point { pos: x }, eps)
-                    == EdgeRole::Generator
+                classify_silhouette(p, q, opposite, &x.family(), eps) == EdgeRole::Generator
             })
     };
     let mut capable: Vec<(Element, [DVec3; 2])> = Vec::new();
@@ -380,7 +380,12 @@ fn outline_eee_pairs(
     let mut out: Vec<(Element, Element)> = capable
         .par_iter()
         .flat_map_iter(|&(e1, [a, b])| {
-            let shaft = Hull::of(&[rect[0], rect[1], rect[2], rect[3], a, b], eps);
+            let mut pts = Vec::with_capacity(10);
+            for x in rect {
+                x.shaft_points(&[a, b], faces.diagonal, &mut pts);
+            }
+            pts.extend([a, b]);
+            let shaft = Hull::of(&pts, eps);
             let mut near: Vec<Element> = Vec::new();
             faces.bvh.query_where(
                 |bx| shaft.overlaps(bx),
@@ -425,19 +430,22 @@ fn outline_eee_pairs(
     out
 }
 
-/// The edges of the convex outline `corners` (edge k: corners k, k + 1) that reach the
-/// region of its plane from which the line meeting the lines of `edges` meets both within
-/// them: those with an end inside, or crossed by the region's boundary (the planes through
-/// an end of one edge and the other edge, where the line passes that end). Sorted.
-fn outline_eee_edges(corners: &[DVec3], edges: [[DVec3; 2]; 2], eps: f64) -> Vec<usize> {
-    let inside = |x: DVec3| -> bool {
-        let n = edges.map(|[a, b]| (a - x).cross(b - x));
-        let d = n[0].cross(n[1]);
+/// The edges of the convex outline `corners` (edge k: corners k, k + 1; lit side `away`)
+/// that reach the region of its plane from which the line meeting the lines of `edges`
+/// meets both within them: those with an end inside, or crossed by the region's boundary
+/// (the planes through an end of one edge and the other edge, where the line passes that
+/// end). Sorted.
+fn outline_eee_edges(
+    corners: &[EmitterPoint],
+    edges: [[DVec3; 2]; 2],
+    away: DVec3,
+    eps: f64,
+) -> Vec<usize> {
+    let inside = |x: EmitterPoint| -> bool {
         // No single line (the planes coincide): kept, the windows decide.
-        if !(d.length() > 1e-9 * n[0].length() * n[1].length()) {
+        let Some((x, dir)) = x.line_meeting(&edges, away, 1.0) else {
             return true;
-        }
-        let dir = d.normalize();
+        };
         edges.iter().all(|&e| {
             let slack = eps / (e[1] - e[0]).length();
             closest_on_lines(x, dir, e).is_none_or(|(_, u)| u >= -slack && u <= 1.0 + slack)
@@ -459,7 +467,7 @@ fn outline_eee_edges(corners: &[DVec3], edges: [[DVec3; 2]; 2], eps: f64) -> Vec
                 || ins[(k + 1) % n]
                 || planes
                     .iter()
-                    .any(|&(m, v)| m.dot(x0 - v) * m.dot(x1 - v) <= 0.0)
+                    .any(|&(m, v)| x0.side(m, v) * x1.side(m, v) <= 0.0)
         })
         .collect()
 }
@@ -488,18 +496,8 @@ struct Outline {
 
 impl Outline {
     fn new(e: &Emitter, regular: bool) -> Outline {
-        // The shading sees corner q of a distant emitter from a receiving point c at
-        // c − direction + ex q.x + ey q.y (src/shade/soft.rs).
-        let at = if e.distant {
-            e.polygon
-                .iter()
-                .map(|q| -e.direction + e.ex * q.x + e.ey * q.y)
-                .collect()
-        } else {
-            e.corners()
-        };
         Outline {
-            at,
+            at: EmitterPoint::corners(e).into_iter().map(|c| c.p).collect(),
             distant: e.distant,
             radius: regular.then(|| e.polygon[0].length()),
             origin: e.origin,
@@ -1270,6 +1268,151 @@ fn eee_candidates(
     out
 }
 
+/// A point of an emitter as the lines leaving it see it: a finite emitter's point `p`, or
+/// for a distant one (`distant`) the direction `p` toward a point of its disk of directions
+/// (as [`Outline::at`]: the lines from it travel along −p).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct EmitterPoint {
+    p: DVec3,
+    distant: bool,
+}
+
+impl EmitterPoint {
+    /// Emitter `e`'s point at `q` in its own axes.
+    fn of(e: &Emitter, q: glam::DVec2) -> EmitterPoint {
+        // The shading sees corner q of a distant emitter from a receiving point c at
+        // c − direction + ex q.x + ey q.y (src/shade/soft.rs).
+        let centre = if e.distant { -e.direction } else { e.origin };
+        EmitterPoint {
+            p: centre + e.ex * q.x + e.ey * q.y,
+            distant: e.distant,
+        }
+    }
+
+    /// Emitter `e`'s corners.
+    fn corners(e: &Emitter) -> Vec<EmitterPoint> {
+        e.polygon.iter().map(|&q| EmitterPoint::of(e, q)).collect()
+    }
+
+    /// Which side of the plane through `q` of normal `n` it lies on (a direction: which
+    /// side it points to), unnormalised.
+    fn side(self, n: DVec3, q: DVec3) -> f64 {
+        if self.distant {
+            n.dot(self.p)
+        } else {
+            n.dot(self.p - q)
+        }
+    }
+
+    /// The family of lines leaving it.
+    fn family(self) -> LineFamily {
+        if self.distant {
+            LineFamily::Parallel {
+                dir: -self.p.normalize(),
+            }
+        } else {
+            LineFamily::Point { pos: self.p }
+        }
+    }
+
+    /// Points whose hull holds every segment from it to one of `targets` (within the scene,
+    /// whose diagonal is `diagonal`): it (finite), or each target moved beyond the scene
+    /// toward it (distant).
+    fn shaft_points(self, targets: &[DVec3], diagonal: f64, out: &mut Vec<DVec3>) {
+        if self.distant {
+            // |p| ≥ 1 (its point in the plane at unit distance): at least this far out.
+            out.extend(
+                targets
+                    .iter()
+                    .map(|&t| t + self.p * (DISTANT_CORNER_REACH * diagonal)),
+            );
+        } else {
+            out.push(self.p);
+        }
+    }
+
+    /// The line from it meeting the lines of both `edges` (where the planes through it and
+    /// each meet): its start and unit direction (along `away` from a finite point, −p from
+    /// a distant one, whose line starts on the first edge's line moved `reach` back toward
+    /// it). None where the planes (nearly) coincide.
+    fn line_meeting(
+        self,
+        edges: &[[DVec3; 2]; 2],
+        away: DVec3,
+        reach: f64,
+    ) -> Option<(DVec3, DVec3)> {
+        let x = self.p;
+        let n = if self.distant {
+            edges.map(|[a, b]| (b - a).cross(x))
+        } else {
+            edges.map(|[a, b]| (a - x).cross(b - x))
+        };
+        let d = n[0].cross(n[1]);
+        // The two planes (nearly) coincide: no single line.
+        if !(d.length() > 1e-9 * n[0].length() * n[1].length()) {
+            return None;
+        }
+        if !self.distant {
+            let dir = d.normalize();
+            return Some((x, if dir.dot(away) < 0.0 { -dir } else { dir }));
+        }
+        // Both planes hold the direction: the line is the first edge's point in the second
+        // plane, along it (that edge is not parallel to the second plane, or they would be).
+        let dir = -x.normalize();
+        let [a, b] = edges[0];
+        let u = n[1].dot(edges[1][0] - a) / n[1].dot(b - a);
+        let on_first = a + (b - a) * u;
+        on_first
+            .is_finite()
+            .then(|| (on_first - dir * (reach + (on_first - a).length()), dir))
+    }
+}
+
+/// An emitter edge from `a` to `b` (as [`EmitterPoint`]s: `distant`, directions).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct EmitterEdge {
+    a: DVec3,
+    b: DVec3,
+    distant: bool,
+}
+
+impl EmitterEdge {
+    /// The edges of a polygon of emitter points (edge k: corners k, k + 1).
+    fn around(corners: &[EmitterPoint]) -> Vec<EmitterEdge> {
+        let n = corners.len();
+        (0..n)
+            .map(|k| EmitterEdge {
+                a: corners[k].p,
+                b: corners[(k + 1) % n].p,
+                distant: corners[k].distant,
+            })
+            .collect()
+    }
+
+    /// Its point at t (0 at a, 1 at b).
+    fn at(&self, t: f64) -> EmitterPoint {
+        EmitterPoint {
+            p: self.a + (self.b - self.a) * t,
+            distant: self.distant,
+        }
+    }
+
+    /// The t strictly inside (0, 1) where it crosses the plane through `q` of normal `n`
+    /// ([`EmitterPoint::side`] is affine in t).
+    fn plane_root(&self, n: DVec3, q: DVec3) -> Option<f64> {
+        let den = n.dot(self.b - self.a);
+        if den == 0.0 {
+            return None;
+        }
+        let t = if self.distant {
+            -n.dot(self.a) / den
+        } else {
+            n.dot(q - self.a) / den
+        };
+        (t > 0.0 && t < 1.0).then_some(t)
+    }
+}
+
 /// The line of an EEE family at one point of the emitter edge: from `x` along `dir`
 /// (unit, away from the emitter), meeting the two occluder edges' lines at distances
 /// `lambda` along it and parameters `u` along the edges.
@@ -1299,12 +1442,12 @@ struct Sample {
     state: LineState,
 }
 
-/// An EEE swath: the lines from the points e(t) of emitter edge `x0`–`x1` that meet both
-/// occluder edges `edges` (the lines of a ruled quadric).
+/// An EEE swath: the lines from the points e(t) of emitter edge `edge` that meet both
+/// occluder edges `edges` (the lines of a ruled quadric; of a distant emitter, the lines of
+/// directions −e(t)).
 struct Eee<'a> {
     faces: &'a SceneFaces<'a>,
-    x0: DVec3,
-    x1: DVec3,
+    edge: EmitterEdge,
     /// The emitter's direction of travel (its lit side).
     away: DVec3,
     edges: [[DVec3; 2]; 2],
@@ -1325,7 +1468,7 @@ impl<'a> Eee<'a> {
     /// None unless both are edges.
     fn new(
         faces: &'a SceneFaces<'a>,
-        emitter: (DVec3, DVec3),
+        emitter: EmitterEdge,
         away: DVec3,
         natives: [Element; 2],
         eps: f64,
@@ -1340,8 +1483,7 @@ impl<'a> Eee<'a> {
         let (q, oq) = edge_of(&natives[1])?;
         Some(Eee {
             faces,
-            x0: emitter.0,
-            x1: emitter.1,
+            edge: emitter,
             away,
             edges: [p, q],
             natives,
@@ -1350,23 +1492,14 @@ impl<'a> Eee<'a> {
         })
     }
 
-    fn x(&self, t: f64) -> DVec3 {
-        self.x0 + (self.x1 - self.x0) * t
-    }
-
-    /// The family's line at t: through e(t), in the planes through e(t) and each edge.
+    /// The family's line at t: through e(t), in the planes through e(t) and each edge (a
+    /// distant emitter's: started beyond the scene, [`EmitterPoint::line_meeting`]).
     fn line(&self, t: f64) -> Option<FamilyLine> {
-        let x = self.x(t);
-        let n = self.edges.map(|[a, b]| (a - x).cross(b - x));
-        let d = n[0].cross(n[1]);
-        // The two planes (nearly) coincide: no single line.
-        if !(d.length() > 1e-9 * n[0].length() * n[1].length()) {
-            return None;
-        }
-        let mut dir = d.normalize();
-        if dir.dot(self.away) < 0.0 {
-            dir = -dir;
-        }
+        let reach = DISTANT_CORNER_REACH * self.faces.diagonal;
+        let (x, dir) = self
+            .edge
+            .at(t)
+            .line_meeting(&self.edges, self.away, reach)?;
         let mut lambda = [0.0; 2];
         let mut u = [0.0; 2];
         for i in 0..2 {
@@ -1383,14 +1516,18 @@ impl<'a> Eee<'a> {
             let [a, b] = self.edges[i];
             (0.0..=1.0).contains(&l.u[i])
                 && l.lambda[i] > self.eps
-                && classify_silhouette(
-                    a,
-                    b,
-                    &self.opposite[i],
-                    &LineFamily::Point { pos: l.x },
-                    self.eps,
-                ) == EdgeRole::Generator
+                && classify_silhouette(a, b, &self.opposite[i], &self.family(l), self.eps)
+                    == EdgeRole::Generator
         })
+    }
+
+    /// The family of lines leaving the line's emitter point (the silhouette test's).
+    fn family(&self, l: &FamilyLine) -> LineFamily {
+        if self.edge.distant {
+            LineFamily::Parallel { dir: l.dir }
+        } else {
+            LineFamily::Point { pos: l.x }
+        }
     }
 
     /// The line at t if it is in the swath, and its fat-ray cast from the emitter to just
@@ -1460,16 +1597,7 @@ impl<'a> Eee<'a> {
     /// silhouette status changes), with 0 and 1, sorted.
     fn cuts(&self) -> Vec<f64> {
         let mut cuts = vec![0.0, 1.0];
-        let dx = self.x1 - self.x0;
-        let mut plane = |n: DVec3, p: DVec3| {
-            let den = n.dot(dx);
-            if den != 0.0 {
-                let t = n.dot(p - self.x0) / den;
-                if t > 0.0 && t < 1.0 {
-                    cuts.push(t);
-                }
-            }
-        };
+        let mut plane = |n: DVec3, p: DVec3| cuts.extend(self.edge.plane_root(n, p));
         for i in 0..2 {
             let [a, b] = self.edges[1 - i];
             for v in self.edges[i] {
@@ -1690,9 +1818,24 @@ impl<'a> Eee<'a> {
     /// ends. Each of them crosses the plane ⊥ the emitter's direction beyond the scene's box
     /// at some s (every fⱼ is farther along that direction than every eᵢ, or the region is
     /// the whole scene); at the largest such s all four are beyond it, and so is every line.
+    ///
+    /// A distant emitter's lines are f(t) + s d(t), d(t) the normalised direction between
+    /// the ends' d₀ and d₁: s d(t) = τ ((1 − β) d₀ + β d₁), |τ| ≤ |s| / cos of half the
+    /// angle between them, and |s| is within the scene's diagonal inside its box, so every
+    /// line's part inside it lies in the hull of fⱼ ± 2 diagonals × dᵢ.
     fn swept_region(&self, l0: &FamilyLine, l1: &FamilyLine) -> Option<Hull> {
         let f = usize::from(l0.lambda[1] > l0.lambda[0]);
         let far = |l: &FamilyLine| l.x + l.dir * l.lambda[f];
+        if self.edge.distant {
+            let reach = DISTANT_CORNER_REACH * self.faces.diagonal;
+            let mut pts = Vec::with_capacity(8);
+            for p in [far(l0), far(l1)] {
+                for d in [l0.dir, l1.dir] {
+                    pts.extend([p - d * reach, p + d * reach]);
+                }
+            }
+            return Some(Hull::of(&pts, self.eps));
+        }
         let ends = [l0.x, l1.x];
         let box_ = self.faces.bvh.bounds();
         let beyond = self.away.dot(box_.center()) + self.away.abs().dot(box_.extent() * 0.5);
@@ -1722,11 +1865,9 @@ impl<'a> Eee<'a> {
     /// crosses an edge of a face in the region its lines sweep within the scene
     /// ([`Eee::swept_region`]), before the farther edge (a blocker's) or before the first face
     /// the line meets beyond it (a landing face's, or a blocker's in front of one): a crossing
-    /// hidden behind that face changes nothing. The planes through e(t) and each edge have
-    /// normals n(t) = (a − e(t)) × (b − e(t)), affine in t; the line (in the first two) meets
-    /// the third edge's line where the three are dependent: det[n₁, n₂, n₃] = 0, a quadratic
-    /// (the t² parts are all ⊥ the emitter edge, so the t³ term vanishes). Kept where it meets
-    /// the edge within it (ε slack), beyond the emitter, and is not hidden by more than ε.
+    /// hidden behind that face changes nothing: the roots of a quadratic
+    /// ([`Eee::e4_quadratic`]), kept where the line meets the edge within it (ε slack),
+    /// beyond the emitter, and is not hidden by more than ε.
     fn third_edge_events(&self, lo: f64, hi: f64) -> Vec<f64> {
         let nudge = 1e-9 * (hi - lo);
         let (Some(l0), Some(l1)) = (self.line(lo + nudge), self.line(hi - nudge)) else {
@@ -1759,10 +1900,6 @@ impl<'a> Eee<'a> {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         thirds.dedup();
-        let dx = self.x1 - self.x0;
-        let plane = |[a, b]: [DVec3; 2]| ((a - self.x0).cross(b - self.x0), (b - a).cross(dx));
-        let det = |u: DVec3, v: DVec3, w: DVec3| u.dot(v.cross(w));
-        let [(c1, m1), (c2, m2)] = self.edges.map(plane);
         let mut ts = Vec::new();
         for third in thirds {
             if self
@@ -1772,10 +1909,7 @@ impl<'a> Eee<'a> {
             {
                 continue;
             }
-            let (c3, m3) = plane(third);
-            let g0 = det(c1, c2, c3);
-            let g1 = det(m1, c2, c3) + det(c1, m2, c3) + det(c1, c2, m3);
-            let g2 = det(c1, m2, m3) + det(m1, c2, m3) + det(m1, m2, c3);
+            let [g2, g1, g0] = self.e4_quadratic(third);
             let slack = self.eps / (third[1] - third[0]).length();
             for t in quadratic_roots(g2, g1, g0) {
                 if t <= lo || t >= hi {
@@ -1807,6 +1941,41 @@ impl<'a> Eee<'a> {
         ts.sort_by(f64::total_cmp);
         ts.dedup();
         ts
+    }
+
+    /// The coefficients (of t², t, 1) of the quadratic whose roots are the t where the
+    /// family's line meets the line of `third` too. Finite: the planes through e(t) and each
+    /// edge have normals n(t) = (a − e(t)) × (b − e(t)), affine in t; the line (in the first
+    /// two) meets the third edge's line where the three are dependent: det[n₁, n₂, n₃] = 0
+    /// (the t² parts are all ⊥ the emitter edge, so the t³ term vanishes). Distant: the
+    /// line of direction w meeting lines (dᵢ, mᵢ) (Plücker: direction, moment about the
+    /// first edge's end) has moment m with dᵢ·m = −w·mᵢ; it is a line (w·m = 0) where
+    /// Σᵢ (w·mᵢ)(w·cᵢ) = 0, cᵢ = dⱼ × dₖ (i, j, k cyclic, Cramer's rule), w = e(t) affine.
+    fn e4_quadratic(&self, third: [DVec3; 2]) -> [f64; 3] {
+        let (a, dx) = (self.edge.a, self.edge.b - self.edge.a);
+        let lines = [self.edges[0], self.edges[1], third];
+        if self.edge.distant {
+            let origin = self.edges[0][0];
+            let d = lines.map(|[p, q]| q - p);
+            let m: Vec<DVec3> = (0..3).map(|i| (lines[i][0] - origin).cross(d[i])).collect();
+            let c = [d[1].cross(d[2]), d[2].cross(d[0]), d[0].cross(d[1])];
+            let mut g = [0.0; 3];
+            for i in 0..3 {
+                let (m0, m1, c0, c1) = (a.dot(m[i]), dx.dot(m[i]), a.dot(c[i]), dx.dot(c[i]));
+                g[0] += m1 * c1;
+                g[1] += m0 * c1 + m1 * c0;
+                g[2] += m0 * c0;
+            }
+            return g;
+        }
+        let plane = |[p, q]: [DVec3; 2]| ((p - a).cross(q - a), (q - p).cross(dx));
+        let det = |u: DVec3, v: DVec3, w: DVec3| u.dot(v.cross(w));
+        let [(c1, m1), (c2, m2), (c3, m3)] = lines.map(plane);
+        [
+            det(c1, m2, m3) + det(m1, c2, m3) + det(m1, m2, c3),
+            det(m1, c2, c3) + det(c1, m2, c3) + det(c1, c2, m3),
+            det(c1, c2, c3),
+        ]
     }
 
     /// Whether face `g` has the welded edge `edge` (instance, id).
@@ -1845,7 +2014,7 @@ type EeeCandidate = (usize, Element, Element);
 fn all_eee_candidates(
     faces: &SceneFaces,
     occluders: &[usize],
-    edges: &[(DVec3, DVec3)],
+    edges: &[EmitterEdge],
     away: DVec3,
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
     vee: &[(usize, [Element; 2])],
@@ -1883,12 +2052,11 @@ fn all_eee_candidates(
 fn complete_eee_candidates(
     faces: &SceneFaces,
     occluders: &[usize],
-    emitter: (DVec3, DVec3),
+    emitter: EmitterEdge,
     away: DVec3,
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
     eps: f64,
 ) -> Vec<(Element, Element)> {
-    let (x0, x1) = emitter;
     let mut capable: Vec<(Element, [DVec3; 2], (f64, f64))> = Vec::new();
     for &i in occluders {
         let mesh = &faces.prepared.instances[i];
@@ -1920,8 +2088,13 @@ fn complete_eee_candidates(
     let mut out: Vec<(Element, Element)> = capable
         .par_iter()
         .flat_map_iter(|&(e1, [a, b], (lo, hi))| {
-            let x = |t: f64| x0 + (x1 - x0) * t;
-            let shaft = Hull::of(&[x(lo), x(hi), a, b], eps);
+            let mut pts = vec![a, b];
+            for t in [lo, hi] {
+                emitter
+                    .at(t)
+                    .shaft_points(&[a, b], faces.diagonal, &mut pts);
+            }
+            let shaft = Hull::of(&pts, eps);
             let mut near: Vec<Element> = Vec::new();
             faces.bvh.query_where(
                 |bx| shaft.overlaps(bx),
@@ -1979,28 +2152,18 @@ fn complete_eee_candidates(
 fn silhouette_range(
     ends: [DVec3; 2],
     opposite: &[DVec3],
-    (x0, x1): (DVec3, DVec3),
+    emitter: EmitterEdge,
     eps: f64,
 ) -> Option<(f64, f64)> {
     let [p, q] = ends;
-    let dx = x1 - x0;
     let mut cuts = vec![0.0, 1.0];
     for &o in opposite {
-        let n = (q - p).cross(o - p);
-        let den = n.dot(dx);
-        if den != 0.0 {
-            let t = n.dot(p - x0) / den;
-            if t > 0.0 && t < 1.0 {
-                cuts.push(t);
-            }
-        }
+        cuts.extend(emitter.plane_root((q - p).cross(o - p), p));
     }
     cuts.sort_by(f64::total_cmp);
     let mut range: Option<(f64, f64)> = None;
     for w in cuts.windows(2) {
-        let family = LineFamily::Point {
-            pos: x0 + dx * (0.5 * (w[0] + w[1])),
-        };
+        let family = emitter.at(0.5 * (w[0] + w[1])).family();
         if classify_silhouette(p, q, opposite, &family, eps) == EdgeRole::Generator {
             range = Some(range.map_or((w[0], w[1]), |(lo, _)| (lo, w[1])));
         }
@@ -2102,7 +2265,7 @@ impl Hull {
 #[allow(clippy::too_many_arguments)]
 fn trace_eee(
     faces: &SceneFaces,
-    emitter: (DVec3, DVec3),
+    emitter: EmitterEdge,
     away: DVec3,
     natives: [Element; 2],
     light: u32,
@@ -2252,6 +2415,15 @@ mod tests {
     use crate::scene::LightKind;
 
     const EPS: f64 = 1e-4;
+
+    /// A finite emitter's edge.
+    fn finite((a, b): (DVec3, DVec3)) -> EmitterEdge {
+        EmitterEdge {
+            a,
+            b,
+            distant: false,
+        }
+    }
 
     fn light(kind: LightKind, at: DVec3) -> Light {
         crate::scene::testutil::downward_area_light(kind, at)
@@ -3223,7 +3395,7 @@ mod tests {
         let natives = [edge(1, E1), edge(2, E2)];
         trace_eee(
             &faces,
-            (X0, X1),
+            finite((X0, X1)),
             DVec3::NEG_Y,
             natives,
             0,
@@ -3638,7 +3810,7 @@ mod tests {
         let complete = complete_eee_candidates(
             &faces,
             &occluders,
-            (x0, x1),
+            finite((x0, x1)),
             e.direction,
             &|_, _| true,
             BARS_EPS,
@@ -3647,7 +3819,7 @@ mod tests {
         let (mut st, mut segs) = (VisibilityStats::default(), Vec::new());
         trace_eee(
             &faces,
-            (x0, x1),
+            finite((x0, x1)),
             e.direction,
             [e1, e2],
             0,
@@ -3867,11 +4039,9 @@ mod tests {
         ];
         let disk = light(LightKind::Disk { diameter: 2.0 }, DVec3::new(0.0, 3.0, 0.0));
         let e = Emitter::of(&disk, EEE_EPS).unwrap();
-        let corners = e.corners();
-        let n = corners.len();
+        let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
+        let n = edges.len();
         assert!(n > MAX_EVENT_CORNERS, "{n}");
-        let edges: Vec<(DVec3, DVec3)> =
-            (0..n).map(|k| (corners[k], corners[(k + 1) % n])).collect();
         let offset = e.direction.dot(e.origin);
         let beyond = |p: DVec3| e.direction.dot(p) - offset > EEE_EPS;
         let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
@@ -3925,6 +4095,194 @@ mod tests {
                 )
             );
         }
+    }
+
+    /// A soft sun of angular diameter 20° straight down (travelling along −y).
+    fn tilted_soft_sun() -> Light {
+        Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: 20f64.to_radians(),
+            },
+            ..light(LightKind::Directional, DVec3::ZERO)
+        }
+    }
+
+    #[test]
+    fn distant_e4_quadratic_roots_are_the_directions_whose_line_meets_a_third_edge() {
+        // Random occluder edges and edges of a sun's directions: every root in (0, 1) is a
+        // line of the family meeting the third edge's line too, and every sign change of
+        // the family's side of that line along the edge (sampled finely) has a root.
+        let p = prepared_exact(&{
+            let [a, b] = skew_sheets();
+            [square(10.0, 0.0), a, b]
+        });
+        let faces = SceneFaces::new(&p, &[0], &[1, 2], 30.0);
+        let natives = [1, 2].map(|i| Element::Edge {
+            instance: i,
+            edge: 0,
+        });
+        let mut rnd = xorshift(0x5eed_00e4);
+        let mut point = || DVec3::new(rnd(), rnd() + 1.5, rnd());
+        let (mut roots_seen, mut changes_seen) = (0, 0);
+        for case in 0..300 {
+            let edges = [[point(), point()], [point(), point()]];
+            let third = [point(), point()];
+            let (w0, w1) = (point() * 0.3, point() * 0.3);
+            let edge = EmitterEdge {
+                a: DVec3::new(w0.x, 1.0, w0.z),
+                b: DVec3::new(w1.x, 1.0, w1.z),
+                distant: true,
+            };
+            let mut eee = Eee::new(&faces, edge, DVec3::NEG_Y, natives, EEE_EPS).unwrap();
+            eee.edges = edges;
+            let [g2, g1, g0] = eee.e4_quadratic(third);
+            let roots: Vec<f64> = quadratic_roots(g2, g1, g0)
+                .into_iter()
+                .filter(|t| (0.0..=1.0).contains(t))
+                .collect();
+            let e3 = third[1] - third[0];
+            // The signed distance of the line at t from the third edge's line.
+            let side = |t: f64| {
+                let l = eee.line(t)?;
+                let n = l.dir.cross(e3);
+                (n.length() > 1e-6).then(|| n.normalize().dot(third[0] - l.x))
+            };
+            for &t in &roots {
+                if let Some(d) = side(t) {
+                    assert!(d.abs() < 1e-7, "case {case}: t {t} is {d} off");
+                    roots_seen += 1;
+                }
+            }
+            let steps = 2000;
+            for k in 0..steps {
+                let (ta, tb) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+                let (Some(da), Some(db)) = (side(ta), side(tb)) else {
+                    continue;
+                };
+                // A sign change near the edges, not a jump through a pole (the line running
+                // off to infinity as the planes turn parallel).
+                let near = |t: f64| {
+                    eee.line(t)
+                        .is_some_and(|l| l.u.iter().all(|u| u.abs() < 5.0))
+                };
+                if da * db < 0.0 && near(ta) && near(tb) {
+                    changes_seen += 1;
+                    let slack = 1e-9;
+                    assert!(
+                        roots.iter().any(|&t| t >= ta - slack && t <= tb + slack),
+                        "case {case}: change in [{ta}, {tb}], roots {roots:?}"
+                    );
+                }
+            }
+        }
+        assert!(
+            roots_seen > 30 && changes_seen > 30,
+            "{roots_seen} {changes_seen}"
+        );
+    }
+
+    #[test]
+    fn soft_sun_eee_swaths_lie_on_lines_along_its_outline_meeting_two_edges() {
+        // The skew sheets under a 20° sun: with `all` the EEE swaths of its outline are
+        // traced after the outlines' events (none before); each landing point's line back
+        // through both lines of some pair of the sheets' edges meets them within them and
+        // arrives from the outline of the sun's disk of directions; and pairing on just the
+        // edges that reach the pair's region loses nothing against every pair the complete
+        // source finds on every edge.
+        let [sheet1, sheet2] = skew_sheets();
+        let p = prepared_exact(&[square(10.0, 0.0), sheet1, sheet2]);
+        let sun = tilted_soft_sun();
+        let e = Emitter::of(&sun, EEE_EPS).unwrap();
+        assert!(e.distant && e.polygon.len() > MAX_EVENT_CORNERS);
+        let occluders = [1, 2];
+        let faces = SceneFaces::new(&p, &[0], &occluders, 30.0);
+        let lights = [sun];
+        let (outlines, _) = area_boundaries(
+            &faces,
+            &occluders,
+            &lights,
+            AreaEvents::CornersAndEdges,
+            EEE_EPS,
+        );
+        let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, EEE_EPS);
+        assert!(st.eee_swaths > 0 && st.eee_segments > 0, "{st:?}");
+        assert_eq!(all[..outlines.len()], outlines[..]);
+        let eee = &all[outlines.len()..];
+        assert_eq!(eee.len() as u64, st.eee_segments);
+        assert!(eee.iter().all(|d| d.receiver.instance == 0));
+        let sheet_edges: Vec<[DVec3; 2]> = [1, 2]
+            .iter()
+            .flat_map(|&i| {
+                let mesh = &p.instances[i];
+                mesh.topology
+                    .edges
+                    .iter()
+                    .map(|edge| edge.v.map(|w| mesh.weld.positions[w as usize]))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        // How far the direction toward the sun of the line from x meeting both edges is from
+        // the outline (in the tangent plane at unit distance), if it meets both within them.
+        let off_outline = |x: DVec3, [p, q]: [[DVec3; 2]; 2]| -> Option<f64> {
+            let n = [p, q].map(|[a, b]| (a - x).cross(b - x));
+            let toward = n[0].cross(n[1]).try_normalize()?;
+            let toward = if toward.y < 0.0 { -toward } else { toward };
+            for [a, b] in [p, q] {
+                let (_, u) = closest_on_lines(x, toward, [a, b])?;
+                if !(-1e-3..=1.0 + 1e-3).contains(&u) {
+                    return None;
+                }
+            }
+            let w = toward / toward.dot(-e.direction) + e.direction;
+            let w = glam::DVec2::new(w.dot(e.ex), w.dot(e.ey));
+            let n = e.polygon.len();
+            (0..n)
+                .map(|k| {
+                    let (a, b) = (e.polygon[k], e.polygon[(k + 1) % n]);
+                    let t = ((w - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                    (a + (b - a) * t - w).length()
+                })
+                .reduce(f64::min)
+        };
+        for d in eee {
+            for x in [d.a.position(), d.b.position()] {
+                let best = (0..sheet_edges.len())
+                    .flat_map(|i| (i + 1..sheet_edges.len()).map(move |j| (i, j)))
+                    .filter_map(|(i, j)| off_outline(x, [sheet_edges[i], sheet_edges[j]]))
+                    .reduce(f64::min);
+                assert!(best.is_some_and(|b| b < 1e-4), "{x}: {best:?}");
+            }
+        }
+        let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
+        let candidates = all_eee_candidates(
+            &faces,
+            &occluders,
+            &edges,
+            e.direction,
+            &|_, _| true,
+            &[],
+            EEE_EPS,
+        );
+        let (mut every, mut every_st) = (Vec::new(), VisibilityStats::default());
+        trace_eee_candidates(
+            &faces,
+            &edges,
+            e.direction,
+            &candidates,
+            0,
+            EEE_EPS,
+            &mut every,
+            &mut every_st,
+        );
+        assert_eq!(eee, &every[..]);
+        assert_eq!(
+            (st.eee_candidates, st.eee_swaths, st.e4_lines),
+            (
+                every_st.eee_candidates,
+                every_st.eee_swaths,
+                every_st.e4_lines
+            )
+        );
     }
 
     /// The candidates the VEE lines of the EV swaths and VE wedges name, as
@@ -3981,7 +4339,7 @@ mod tests {
             .filter(|&(k, a, b)| {
                 casting(a)
                     && casting(b)
-                    && Eee::new(faces, edges[k], e.direction, [a, b], eps)
+                    && Eee::new(faces, finite(edges[k]), e.direction, [a, b], eps)
                         .is_some_and(|s| !s.windows().is_empty())
             })
             .collect();
@@ -4038,7 +4396,7 @@ mod tests {
                     complete_eee_candidates(
                         &faces,
                         &occluders,
-                        edge,
+                        finite(edge),
                         e.direction,
                         &|a, b| beyond(a) || beyond(b),
                         EEE_EPS,
