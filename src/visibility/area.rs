@@ -3370,6 +3370,15 @@ mod tests {
     }
 
     fn eee_trace(extra: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<Discontinuity>, VisibilityStats) {
+        eee_trace_from(finite((X0, X1)), extra)
+    }
+
+    /// The EEE swath of emitter edge `emitter` and the skew sheets' borders `E1`, `E2` over
+    /// the ground, with `extra` occluders: the segments and counters.
+    fn eee_trace_from(
+        emitter: EmitterEdge,
+        extra: &[(Vec<DVec3>, Vec<[u32; 3]>)],
+    ) -> (Vec<Discontinuity>, VisibilityStats) {
         let [sheet1, sheet2] = skew_sheets();
         let mut meshes = vec![square(10.0, 0.0), sheet1, sheet2];
         meshes.extend(extra.iter().cloned());
@@ -3395,7 +3404,7 @@ mod tests {
         let natives = [edge(1, E1), edge(2, E2)];
         trace_eee(
             &faces,
-            finite((X0, X1)),
+            emitter,
             DVec3::NEG_Y,
             natives,
             0,
@@ -3991,6 +4000,75 @@ mod tests {
         let (segs, st, ends) =
             slot_trace(slot, [at(0.6931736681001647), at(0.8056640008335071)], 0.02);
         assert_slot_trace(&segs, &st, ends);
+    }
+
+    /// A distant emitter edge over the skew sheets: the directions toward the sun from
+    /// `W0` to `W1` (their lines travel along −w(t)), every one of whose lines meets both
+    /// `E1` and `E2` within them.
+    const W0: DVec3 = DVec3::new(0.3, 1.0, -0.3);
+    const W1: DVec3 = DVec3::new(-0.3, 1.0, 0.3);
+
+    /// Where the line of direction −w(t) meeting `E1` and `E2` crosses height y, computed
+    /// independently of the tracer: E1's point whose line along w meets E2's line (in the
+    /// plane through E2 holding w).
+    fn distant_crossing(t: f64, y: f64) -> DVec3 {
+        let w = W0 + (W1 - W0) * t;
+        let n = (E2[1] - E2[0]).cross(w);
+        let u1 = n.dot(E2[0] - E1[0]) / n.dot(E1[1] - E1[0]);
+        at_height(E1[0] + (E1[1] - E1[0]) * u1, -w, y)
+    }
+
+    #[test]
+    fn distant_eee_trace_is_cut_by_a_narrow_strip_under_a_narrow_slot() {
+        // The lines from a sun's edge of directions through the skew sheets' borders reach
+        // the ground only through a slot (plates at height 0.4, occluders) narrower than a
+        // grid step, and a strip under it hides part of that: the trace lies on the conic
+        // only through the slot and not under the strip, ended exactly by the four E4 lines.
+        let x = |t: f64, y: f64| distant_crossing(t, y).x;
+        for y in [0.0, 0.1, 0.4] {
+            let xs: Vec<f64> = (0..=100).map(|i| x(i as f64 / 100.0, y)).collect();
+            assert!(xs.windows(2).all(|w| w[0] < w[1]), "{y}: {xs:?}");
+        }
+        let (s0, s1, b0, b1) = (5.2 / 16.0, 5.8 / 16.0, 5.58 / 16.0, 5.67 / 16.0);
+        let extra = [
+            x_band(-10.0, x(s0, 0.4), 0.4),
+            x_band(x(s1, 0.4), 10.0, 0.4),
+            x_band(x(b0, 0.1), x(b1, 0.1), 0.1),
+        ];
+        let edge = EmitterEdge {
+            a: W0,
+            b: W1,
+            distant: true,
+        };
+        let (segs, st) = eee_trace_from(edge, &extra);
+        assert_eq!((st.eee_swaths, st.e4_lines), (1, 4), "{st:?}");
+        let ground: Vec<(f64, DVec3)> = (0..=20_000)
+            .map(|i| {
+                let t = i as f64 / 20_000.0;
+                (t, distant_crossing(t, 0.0))
+            })
+            .collect();
+        let tol = 1e-4;
+        for d in &segs {
+            let (p, q) = (d.a.position(), d.b.position());
+            for x in [p, q, (p + q) * 0.5] {
+                let (off, t) = ground
+                    .windows(2)
+                    .map(|w| (segment_distance(x, w[0].1, w[1].1), w[0].0))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .unwrap();
+                assert!(off <= EEE_EPS, "{x}: {off}");
+                assert!(
+                    (t >= s0 - tol && t <= b0 + tol) || (t >= b1 - tol && t <= s1 + tol),
+                    "{x}: t {t} outside [{s0}, {b0}] ∪ [{b1}, {s1}]"
+                );
+            }
+        }
+        for t in [s0, b0, b1, s1] {
+            let e4 = distant_crossing(t, 0.0);
+            let nearest = nearest_end(&segs, e4);
+            assert!(nearest <= 1e-9, "E4 end {nearest} from {e4} (t {t})");
+        }
     }
 
     proptest::proptest! {
