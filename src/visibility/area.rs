@@ -65,10 +65,13 @@
 //! are traced as VE wedges in chords of several polygon edges where every skipped corner's
 //! line stays within ε/2 of the chord's over the scene ([`cone_chords`]; a soft sun's chords
 //! run between points two scene diagonals out toward its directions). With
-//! [`AreaEvents::All`], a finite one's EEE swaths are traced too ([`outline_eee`]): on the
-//! smooth outline they are the lines through it meeting two occluder edges, so each pair is
-//! traced on just the polygon edges that reach the region of the emitter's plane whose lines
-//! meet both within them, not on every edge; a soft sun's are not.
+//! [`AreaEvents::All`], their EEE swaths are traced too ([`outline_eee`]): on the smooth
+//! outline they are the lines through it meeting two occluder edges, so each pair is traced
+//! on just the polygon edges that reach the region of the emitter's plane whose lines meet
+//! both within them, not on every edge. A soft sun's emitter edge is an edge of directions
+//! ([`EmitterEdge`]): its line at t is the line of direction −w(t) meeting both edges,
+//! started beyond the scene, and its E4 events are the roots of a quadratic in Plücker
+//! coordinates ([`Eee::e4_quadratic`]).
 //!
 //! Not covered: events with no generator on the emitter; the refinement places vertices
 //! along them.
@@ -110,13 +113,13 @@ pub enum AreaEvents {
 /// Emitters with more corners than this (disks, soft suns, large merged emissive polygons)
 /// and distant ones get the EV events of the penumbra and umbra outlines (each edge traced
 /// from its extremal corners), the VE cones through occluder vertices, and with
-/// [`AreaEvents::All`] the finite ones the EEE swaths of their edges where the outline's
-/// lines meet both edges.
+/// [`AreaEvents::All`] the EEE swaths of their edges where the outline's lines meet both
+/// edges.
 pub const MAX_EVENT_CORNERS: usize = 8;
 
 /// The EV (with [`AreaEvents::CornersAndEdges`] also the VE, with [`AreaEvents::All`] also
 /// the EEE) events of every area light with at most [`MAX_EVENT_CORNERS`] corners, the
-/// outlines' EV events, VE cones and (finite ones) EEE swaths of the others, tagged with its
+/// outlines' EV events, VE cones and EEE swaths of the others, tagged with its
 /// light index, in a deterministic order (light; EV: corner, occluder, edge; then VE: emitter
 /// edge, occluder, vertex, an outline's cones: occluder, vertex, chord; then EEE: emitter
 /// edge, edge pair).
@@ -143,8 +146,8 @@ pub fn area_boundaries(
 /// The events of one light (`light`, tagged `l`): the EV swaths from its corners, then, as
 /// `events` asks, the VE wedges and the EEE swaths of its edges. Distant emitters and emitters
 /// with more than [`MAX_EVENT_CORNERS`] corners: the outlines ([`outline_events`]) and, as
-/// `events` asks, the cones through occluder vertices ([`outline_cones`]) and a finite one's
-/// EEE swaths ([`outline_eee`]).
+/// `events` asks, the cones through occluder vertices ([`outline_cones`]) and the EEE swaths
+/// ([`outline_eee`]).
 #[allow(clippy::too_many_arguments)]
 fn light_events(
     faces: &SceneFaces,
@@ -171,7 +174,7 @@ fn light_events(
     let casts = |a: DVec3, b: DVec3| beyond(a) || beyond(b);
     if e.distant || e.polygon.len() > MAX_EVENT_CORNERS {
         // A disk, a soft sun or a large polygon: the penumbra and umbra outlines, their
-        // cones through occluder vertices and (finite ones) their EEE swaths.
+        // cones through occluder vertices and their EEE swaths.
         let regular = matches!(
             light.kind,
             LightKind::Disk { .. } | LightKind::SoftSun { .. }
@@ -220,17 +223,30 @@ fn light_events(
     }
     let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
     let candidates = all_eee_candidates(faces, occluders, &edges, e.direction, &casts, &vee, eps);
-    trace_eee_candidates(faces, &edges, e.direction, &candidates, l, eps, all, stats);
+    let grid = EEE_SAMPLES;
+    trace_eee_candidates(
+        faces,
+        &edges,
+        e.direction,
+        &candidates,
+        grid,
+        l,
+        eps,
+        all,
+        stats,
+    );
 }
 
 /// Traces the EEE swaths `candidates` (emitter edge in `edges`, lit side `away`, E1, E2) of
-/// light `l` in parallel, appending the segments and counters in the candidates' order.
+/// light `l` in parallel (each window from `grid` + 1 samples), appending the segments and
+/// counters in the candidates' order.
 #[allow(clippy::too_many_arguments)]
 fn trace_eee_candidates(
     faces: &SceneFaces,
     edges: &[EmitterEdge],
     away: DVec3,
     candidates: &[EeeCandidate],
+    grid: usize,
     l: u32,
     eps: f64,
     all: &mut Vec<Discontinuity>,
@@ -241,7 +257,10 @@ fn trace_eee_candidates(
         .map(|&(k, e1, e2)| {
             let mut st = VisibilityStats::default();
             let mut out = Vec::new();
-            trace_eee(faces, edges[k], away, [e1, e2], l, eps, &mut st, &mut out);
+            let natives = [e1, e2];
+            trace_eee(
+                faces, edges[k], away, natives, grid, l, eps, &mut st, &mut out,
+            );
             (out, st)
         })
         .reduce(
@@ -297,7 +316,18 @@ fn outline_eee(
         })
         .collect();
     candidates.sort_unstable();
-    trace_eee_candidates(faces, &edges, e.direction, &candidates, l, eps, all, stats);
+    let grid = OUTLINE_EEE_SAMPLES;
+    trace_eee_candidates(
+        faces,
+        &edges,
+        e.direction,
+        &candidates,
+        grid,
+        l,
+        eps,
+        all,
+        stats,
+    );
 }
 
 /// The ends of occluder edge `x` (an [`Element::Edge`]; a vertex's position twice).
@@ -1460,6 +1490,10 @@ struct Eee<'a> {
 /// Initial samples per piece of the emitter edge between structural cuts, where the conic's
 /// chords start (narrower features are found by the samples between E4 events).
 const EEE_SAMPLES: usize = 16;
+/// The same on an edge of a smooth outline's polygon (a disk, soft sun or large polygon):
+/// a short piece of the outline, whose conic the chord test bisects as it needs from its
+/// ends.
+const OUTLINE_EEE_SAMPLES: usize = 1;
 /// Deepest bisection of a sample interval.
 const EEE_MAX_DEPTH: u32 = 48;
 
@@ -2257,7 +2291,8 @@ impl Hull {
 /// `natives` (E1, E2): the t range of the emitter edge is cut where the family's structure
 /// changes in closed form ([`Eee::cuts`]: VEE lines, silhouette changes, the emitter's
 /// corners); in each piece where the line meets both edges as silhouettes, the line is
-/// sampled on a grid and once between each two consecutive E4 events of the piece's third
+/// sampled on a grid of `steps` steps and once between each two consecutive E4 events of the
+/// piece's third
 /// edges ([`Eee::third_edge_events`]), and bisected where its fat-ray validity or landing face
 /// changes (E4 lines with an occluder's edge, or a receiver's edge); the landing points on
 /// each receiver face (a conic arc) are joined by chords within ε/2 of it. Appends the
@@ -2268,6 +2303,7 @@ fn trace_eee(
     emitter: EmitterEdge,
     away: DVec3,
     natives: [Element; 2],
+    steps: usize,
     light: u32,
     eps: f64,
     stats: &mut VisibilityStats,
@@ -2289,8 +2325,8 @@ fn trace_eee(
                 state: eee.state(t),
             }
         };
-        let mut grid: Vec<Sample> = (0..=EEE_SAMPLES)
-            .map(|i| sample(lo + (hi - lo) * i as f64 / EEE_SAMPLES as f64))
+        let mut grid: Vec<Sample> = (0..=steps)
+            .map(|i| sample(lo + (hi - lo) * i as f64 / steps as f64))
             .collect();
         // The state changes only at E4 events (the line crossing a third edge), so one
         // sample between each two consecutive ones sees every blocker and landing face, however
@@ -3370,13 +3406,14 @@ mod tests {
     }
 
     fn eee_trace(extra: &[(Vec<DVec3>, Vec<[u32; 3]>)]) -> (Vec<Discontinuity>, VisibilityStats) {
-        eee_trace_from(finite((X0, X1)), extra)
+        eee_trace_from(finite((X0, X1)), EEE_SAMPLES, extra)
     }
 
     /// The EEE swath of emitter edge `emitter` and the skew sheets' borders `E1`, `E2` over
-    /// the ground, with `extra` occluders: the segments and counters.
+    /// the ground (a grid of `steps`), with `extra` occluders: the segments and counters.
     fn eee_trace_from(
         emitter: EmitterEdge,
+        steps: usize,
         extra: &[(Vec<DVec3>, Vec<[u32; 3]>)],
     ) -> (Vec<Discontinuity>, VisibilityStats) {
         let [sheet1, sheet2] = skew_sheets();
@@ -3407,6 +3444,7 @@ mod tests {
             emitter,
             DVec3::NEG_Y,
             natives,
+            steps,
             0,
             EEE_EPS,
             &mut st,
@@ -3831,6 +3869,7 @@ mod tests {
             finite((x0, x1)),
             e.direction,
             [e1, e2],
+            EEE_SAMPLES,
             0,
             BARS_EPS,
             &mut st,
@@ -4023,7 +4062,8 @@ mod tests {
         // The lines from a sun's edge of directions through the skew sheets' borders reach
         // the ground only through a slot (plates at height 0.4, occluders) narrower than a
         // grid step, and a strip under it hides part of that: the trace lies on the conic
-        // only through the slot and not under the strip, ended exactly by the four E4 lines.
+        // only through the slot and not under the strip, ended exactly by the four E4 lines,
+        // from a grid of 16 steps or from the ends alone (an outline's).
         let x = |t: f64, y: f64| distant_crossing(t, y).x;
         for y in [0.0, 0.1, 0.4] {
             let xs: Vec<f64> = (0..=100).map(|i| x(i as f64 / 100.0, y)).collect();
@@ -4040,7 +4080,18 @@ mod tests {
             b: W1,
             distant: true,
         };
-        let (segs, st) = eee_trace_from(edge, &extra);
+        for steps in [EEE_SAMPLES, OUTLINE_EEE_SAMPLES] {
+            let (segs, st) = eee_trace_from(edge, steps, &extra);
+            assert_distant_slot_trace(&segs, &st, [s0, s1, b0, b1]);
+        }
+    }
+
+    /// The distant slot's trace (as [`assert_slot_trace`]).
+    fn assert_distant_slot_trace(
+        segs: &[Discontinuity],
+        st: &VisibilityStats,
+        [s0, s1, b0, b1]: [f64; 4],
+    ) {
         assert_eq!((st.eee_swaths, st.e4_lines), (1, 4), "{st:?}");
         let ground: Vec<(f64, DVec3)> = (0..=20_000)
             .map(|i| {
@@ -4049,7 +4100,7 @@ mod tests {
             })
             .collect();
         let tol = 1e-4;
-        for d in &segs {
+        for d in segs {
             let (p, q) = (d.a.position(), d.b.position());
             for x in [p, q, (p + q) * 0.5] {
                 let (off, t) = ground
@@ -4066,7 +4117,7 @@ mod tests {
         }
         for t in [s0, b0, b1, s1] {
             let e4 = distant_crossing(t, 0.0);
-            let nearest = nearest_end(&segs, e4);
+            let nearest = nearest_end(segs, e4);
             assert!(nearest <= 1e-9, "E4 end {nearest} from {e4} (t {t})");
         }
     }
@@ -4158,6 +4209,7 @@ mod tests {
                 &edges,
                 e.direction,
                 &candidates,
+                OUTLINE_EEE_SAMPLES,
                 0,
                 EEE_EPS,
                 &mut every,
@@ -4347,6 +4399,7 @@ mod tests {
             &edges,
             e.direction,
             &candidates,
+            OUTLINE_EEE_SAMPLES,
             0,
             EEE_EPS,
             &mut every,
