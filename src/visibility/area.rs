@@ -223,29 +223,22 @@ fn light_events(
     }
     let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
     let candidates = all_eee_candidates(faces, occluders, &edges, e.direction, &casts, &vee, eps);
+    let candidates: Vec<(EmitterEdge, Element, Element)> = candidates
+        .into_iter()
+        .map(|(k, a, b)| (edges[k], a, b))
+        .collect();
     let grid = EEE_SAMPLES;
-    trace_eee_candidates(
-        faces,
-        &edges,
-        e.direction,
-        &candidates,
-        grid,
-        l,
-        eps,
-        all,
-        stats,
-    );
+    trace_eee_candidates(faces, e.direction, &candidates, grid, l, eps, all, stats);
 }
 
-/// Traces the EEE swaths `candidates` (emitter edge in `edges`, lit side `away`, E1, E2) of
-/// light `l` in parallel (each window from `grid` + 1 samples), appending the segments and
-/// counters in the candidates' order.
+/// Traces the EEE swaths `candidates` (emitter edge, E1, E2; lit side `away`) of light `l`
+/// in parallel (each window from `grid` + 1 samples), appending the segments and counters
+/// in the candidates' order.
 #[allow(clippy::too_many_arguments)]
 fn trace_eee_candidates(
     faces: &SceneFaces,
-    edges: &[EmitterEdge],
     away: DVec3,
-    candidates: &[EeeCandidate],
+    candidates: &[(EmitterEdge, Element, Element)],
     grid: usize,
     l: u32,
     eps: f64,
@@ -254,13 +247,11 @@ fn trace_eee_candidates(
 ) {
     let (found, found_stats) = candidates
         .par_iter()
-        .map(|&(k, e1, e2)| {
+        .map(|&(edge, e1, e2)| {
             let mut st = VisibilityStats::default();
             let mut out = Vec::new();
             let natives = [e1, e2];
-            trace_eee(
-                faces, edges[k], away, natives, grid, l, eps, &mut st, &mut out,
-            );
+            trace_eee(faces, edge, away, natives, grid, l, eps, &mut st, &mut out);
             (out, st)
         })
         .reduce(
@@ -278,11 +269,8 @@ fn trace_eee_candidates(
 /// With [`AreaEvents::All`], the EEE swaths of an emitter with many corners (a disk, a soft
 /// sun, a large polygon), whose edges stand for a smooth outline: there the events are the
 /// lines through the outline (a soft sun's: along its directions) that meet two occluder
-/// edges, so each pair is traced only on the few edges that reach the region of the
-/// emitter's plane from which the line meeting both meets them within them
-/// ([`outline_eee_edges`]) and have a window ([`Eee::windows`]), not on every edge. The
-/// pairs: [`outline_eee_pairs`]. Traced as a polygon's ([`trace_eee_candidates`]), in the
-/// order (emitter edge, E1, E2).
+/// edges, traced on the chords [`outline_eee_candidates`] gives, as a polygon's
+/// ([`trace_eee_candidates`]), in the order (chord, E1, E2).
 #[allow(clippy::too_many_arguments)]
 fn outline_eee(
     faces: &SceneFaces,
@@ -295,39 +283,101 @@ fn outline_eee(
     all: &mut Vec<Discontinuity>,
     stats: &mut VisibilityStats,
 ) {
-    let corners = EmitterPoint::corners(e);
-    if events < AreaEvents::All || corners.len() < 3 {
+    if events < AreaEvents::All || e.polygon.len() < 3 {
         return;
     }
-    let edges = EmitterEdge::around(&corners);
+    let corners = EmitterPoint::corners(e);
+    let candidates: Vec<(EmitterEdge, Element, Element)> =
+        outline_eee_candidates(faces, occluders, e, casts, eps)
+            .into_iter()
+            .map(|(chord, a, b)| (chord_of(&corners, chord), a, b))
+            .collect();
+    let grid = OUTLINE_EEE_SAMPLES;
+    trace_eee_candidates(faces, e.direction, &candidates, grid, l, eps, all, stats);
+}
+
+/// The emitter edge of the chord from corner `from` to corner `to` of `corners`.
+fn chord_of(corners: &[EmitterPoint], [from, to]: [usize; 2]) -> EmitterEdge {
+    EmitterEdge {
+        a: corners[from].p,
+        b: corners[to].p,
+        distant: corners[from].distant,
+    }
+}
+
+/// The EEE candidates of an emitter with many corners (`e`): the pairs
+/// [`outline_eee_pairs`] gives, each on just the outline's edges that reach the region of
+/// the emitter's plane from which the line meeting both meets them within them
+/// ([`outline_eee_edges`]), not on every edge, those runs of edges traced on chords as long
+/// as the lines stay within ε/2 ([`eee_chords`]: a swath over a polygon finer than ε costs
+/// one trace, not one per edge), each chord kept if it has a window ([`Eee::windows`]).
+/// (chord [from, to], E1, E2), sorted.
+fn outline_eee_candidates(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    e: &Emitter,
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    eps: f64,
+) -> Vec<([usize; 2], Element, Element)> {
+    let corners = EmitterPoint::corners(e);
     let pairs = outline_eee_pairs(faces, occluders, &bounding_rectangle(e), casts, eps);
-    let mut candidates: Vec<EeeCandidate> = pairs
+    let mut candidates: Vec<([usize; 2], Element, Element)> = pairs
         .par_iter()
         .flat_map_iter(|&(a, b)| {
             let ends = [a, b].map(|x| edge_ends(faces, x));
-            let edges = &edges;
-            outline_eee_edges(&corners, ends, e.direction, eps)
+            let mut marked = vec![false; corners.len()];
+            for k in outline_eee_edges(&corners, ends, e.direction, eps) {
+                marked[k] = true;
+            }
+            let corners = &corners;
+            eee_chords(corners, &marked, ends, e.direction, faces.diagonal, eps)
                 .into_iter()
-                .filter(move |&k| {
-                    Eee::new(faces, edges[k], e.direction, [a, b], eps)
+                .filter(move |&chord| {
+                    Eee::new(faces, chord_of(corners, chord), e.direction, [a, b], eps)
                         .is_some_and(|s| !s.windows().is_empty())
                 })
-                .map(move |k| (k, a, b))
+                .map(move |chord| (chord, a, b))
         })
         .collect();
     candidates.sort_unstable();
-    let grid = OUTLINE_EEE_SAMPLES;
-    trace_eee_candidates(
-        faces,
-        &edges,
-        e.direction,
-        &candidates,
-        grid,
-        l,
-        eps,
-        all,
-        stats,
-    );
+    candidates
+}
+
+/// The chords (corner `[from, to]`, counter-clockwise) on which the EEE swath of occluder
+/// edges `edges` is traced over the `marked` edges of the outline `corners` (lit side
+/// `away`): each run cut into chords ([`chords_of_runs`]) as long as every corner a chord
+/// skips has its line meeting both edges within ε/2 of the line from the chord's point
+/// nearest it, where the lines leave the scene (`diagonal` beyond the farther edge: the
+/// lines pass through both edges, so they part most there).
+fn eee_chords(
+    corners: &[EmitterPoint],
+    marked: &[bool],
+    edges: [[DVec3; 2]; 2],
+    away: DVec3,
+    diagonal: f64,
+    eps: f64,
+) -> Vec<[usize; 2]> {
+    let n = corners.len();
+    let reach = DISTANT_CORNER_REACH * diagonal;
+    let line = |x: EmitterPoint| x.line_meeting(&edges, away, reach);
+    let fits = |from: usize, len: usize| {
+        let chord = chord_of(corners, [from % n, (from + len) % n]);
+        let ab = chord.b - chord.a;
+        (1..len).all(|j| {
+            let p = corners[(from + j) % n];
+            let t = ((p.p - chord.a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+            let (Some((xp, dp)), Some((xq, dq))) = (line(p), line(chord.at(t))) else {
+                return false;
+            };
+            let far = edges
+                .iter()
+                .filter_map(|&edge| closest_on_lines(xp, dp, edge).map(|(lambda, _)| lambda))
+                .fold(0.0f64, f64::max);
+            let end = xp + dp * (far + diagonal);
+            (end - xq).cross(dq).length() <= 0.5 * eps
+        })
+    };
+    chords_of_runs(marked, fits)
 }
 
 /// The ends of occluder edge `x` (an [`Element::Edge`]; a vertex's position twice).
@@ -928,18 +978,28 @@ fn cone_chords(
             segment_distance(p, a, b) * scale <= 0.5 * eps
         })
     };
+    chords_of_runs(grazed, fits)
+}
+
+/// The chords (corner `[from, to]`, counter-clockwise) of an outline of `marked.len()`
+/// corners over its `marked` edges (edge k: corners k, k + 1): each maximal run of marked
+/// edges (the whole outline from corner 0 if all are) cut into the longest chords that
+/// `fits(from, len)` (the chord from corner `from` over `len` edges; one edge always fits),
+/// a quarter of the outline at most.
+fn chords_of_runs(marked: &[bool], fits: impl Fn(usize, usize) -> bool) -> Vec<[usize; 2]> {
+    let n = marked.len();
     let max_len = (n / 4).max(1);
-    // From just after an edge that is not grazed, so that no run wraps past the start.
-    let start = grazed.iter().position(|&g| !g).map_or(0, |k| k + 1);
+    // From just after an edge that is not marked, so that no run wraps past the start.
+    let start = marked.iter().position(|&g| !g).map_or(0, |k| k + 1);
     let mut chords = Vec::new();
     let mut j = 0;
     while j < n {
-        if !grazed[(start + j) % n] {
+        if !marked[(start + j) % n] {
             j += 1;
             continue;
         }
         let run = (0..n - j)
-            .take_while(|&i| grazed[(start + j + i) % n])
+            .take_while(|&i| marked[(start + j + i) % n])
             .count();
         let mut done = 0;
         while done < run {
@@ -4194,47 +4254,70 @@ mod tests {
             let eee = &all[outlines.len()..];
             assert_eq!(eee.len() as u64, st.eee_segments);
             assert!(eee.iter().all(|d| d.receiver.instance == 0));
-            let candidates = all_eee_candidates(
-                &faces,
-                &occluders,
-                &edges,
-                e.direction,
-                &casts,
-                &[],
-                EEE_EPS,
-            );
-            let (mut every, mut every_st) = (Vec::new(), VisibilityStats::default());
-            trace_eee_candidates(
-                &faces,
-                &edges,
-                e.direction,
-                &candidates,
-                OUTLINE_EEE_SAMPLES,
-                0,
-                EEE_EPS,
-                &mut every,
-                &mut every_st,
-            );
-            assert_eq!(eee, &every[..], "scene {s}");
-            assert_eq!(
-                (st.eee_candidates, st.eee_swaths, st.e4_lines),
-                (
-                    every_st.eee_candidates,
-                    every_st.eee_swaths,
-                    every_st.e4_lines
-                )
-            );
+            // A disk's polygon is within ε of its circle: no chord skips a corner.
+            let (chords, edges) =
+                assert_outline_eee_is_the_complete_sources(&faces, &occluders, &e, &casts, eee);
+            assert_eq!(chords, edges, "scene {s}");
         }
     }
 
-    /// A soft sun of angular diameter 20° straight down (travelling along −y).
-    fn tilted_soft_sun() -> Light {
-        Light {
-            kind: LightKind::SoftSun {
-                angular_diameter: 20f64.to_radians(),
-            },
-            ..light(LightKind::Directional, DVec3::ZERO)
+    /// The outline EEE segments `eee` of emitter `e` against the complete source's
+    /// candidates on every polygon edge, each traced alone: every pair and edge of those
+    /// that lands is covered by one of the outline's chords of that pair, and the two sets of
+    /// segments lie within ε of each other (ends and midpoints). The numbers of chords and
+    /// of edge candidates.
+    fn assert_outline_eee_is_the_complete_sources(
+        faces: &SceneFaces,
+        occluders: &[usize],
+        e: &Emitter,
+        casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+        eee: &[Discontinuity],
+    ) -> (usize, usize) {
+        let edges = EmitterEdge::around(&EmitterPoint::corners(e));
+        let n = edges.len();
+        let complete =
+            all_eee_candidates(faces, occluders, &edges, e.direction, casts, &[], EEE_EPS);
+        let chords = outline_eee_candidates(faces, occluders, e, casts, EEE_EPS);
+        let mut every = Vec::new();
+        for &(k, a, b) in &complete {
+            let (mut st, mut out) = (VisibilityStats::default(), Vec::new());
+            let natives = [a, b];
+            let grid = OUTLINE_EEE_SAMPLES;
+            trace_eee(
+                faces,
+                edges[k],
+                e.direction,
+                natives,
+                grid,
+                0,
+                EEE_EPS,
+                &mut st,
+                &mut out,
+            );
+            if out.is_empty() {
+                continue;
+            }
+            every.extend(out);
+            let spans = |&&([from, to], x, y): &&([usize; 2], Element, Element)| {
+                (x, y) == (a, b) && (k + n - from) % n < (to + n - from) % n
+            };
+            assert!(chords.iter().any(|c| spans(&c)), "edge {k} of {a:?} {b:?}");
         }
+        let near = |x: DVec3, segs: &[Discontinuity]| {
+            segs.iter()
+                .map(|d| segment_distance(x, d.a.position(), d.b.position()))
+                .fold(f64::MAX, f64::min)
+        };
+        for (from, to) in [(eee, &every[..]), (&every[..], eee)] {
+            for d in from {
+                let (p, q) = (d.a.position(), d.b.position());
+                for x in [p, q, (p + q) * 0.5] {
+                    let off = near(x, to);
+                    assert!(off <= EEE_EPS, "{x}: {off}");
+                }
+            }
+        }
+        (chords.len(), complete.len())
     }
 
     #[test]
@@ -4313,15 +4396,27 @@ mod tests {
 
     #[test]
     fn soft_sun_eee_swaths_lie_on_lines_along_its_outline_meeting_two_edges() {
-        // The skew sheets under a 20° sun: with `all` the EEE swaths of its outline are
-        // traced after the outlines' events (none before); each landing point's line back
+        // The skew sheets under a 20° and a 2° sun: with `all` the EEE swaths of its outline
+        // are traced after the outlines' events (none before); each landing point's line back
         // through both lines of some pair of the sheets' edges meets them within them and
-        // arrives from the outline of the sun's disk of directions; and pairing on just the
-        // edges that reach the pair's region loses nothing against every pair the complete
-        // source finds on every edge.
+        // arrives from the outline of the sun's disk of directions (to what a chord within
+        // ε/2 allows); and the chords on just the edges that reach the pair's region lose
+        // nothing against every pair the complete source finds on every edge. The 2° sun's
+        // polygon is finer than ε over the scene: its chords skip corners.
+        for (degrees, skips) in [(20.0, false), (2.0, true)] {
+            soft_sun_eee_over_the_skew_sheets(degrees, skips);
+        }
+    }
+
+    fn soft_sun_eee_over_the_skew_sheets(degrees: f64, skips: bool) {
         let [sheet1, sheet2] = skew_sheets();
         let p = prepared_exact(&[square(10.0, 0.0), sheet1, sheet2]);
-        let sun = tilted_soft_sun();
+        let sun = Light {
+            kind: LightKind::SoftSun {
+                angular_diameter: f64::to_radians(degrees),
+            },
+            ..light(LightKind::Directional, DVec3::ZERO)
+        };
         let e = Emitter::of(&sun, EEE_EPS).unwrap();
         assert!(e.distant && e.polygon.len() > MAX_EVENT_CORNERS);
         let occluders = [1, 2];
@@ -4335,7 +4430,10 @@ mod tests {
             EEE_EPS,
         );
         let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, EEE_EPS);
-        assert!(st.eee_swaths > 0 && st.eee_segments > 0, "{st:?}");
+        assert!(
+            st.eee_swaths > 0 && st.eee_segments > 0,
+            "{degrees}°: {st:?}"
+        );
         assert_eq!(all[..outlines.len()], outlines[..]);
         let eee = &all[outlines.len()..];
         assert_eq!(eee.len() as u64, st.eee_segments);
@@ -4352,17 +4450,21 @@ mod tests {
             })
             .collect();
         // How far the direction toward the sun of the line from x meeting both edges is from
-        // the outline (in the tangent plane at unit distance), if it meets both within them.
+        // the outline (in the tangent plane at unit distance), less what a chord's ε/2 at x
+        // allows (turning about the nearer edge), if it meets both within them.
         let off_outline = |x: DVec3, [p, q]: [[DVec3; 2]; 2]| -> Option<f64> {
             let n = [p, q].map(|[a, b]| (a - x).cross(b - x));
             let toward = n[0].cross(n[1]).try_normalize()?;
             let toward = if toward.y < 0.0 { -toward } else { toward };
+            let mut nearest = f64::MAX;
             for [a, b] in [p, q] {
-                let (_, u) = closest_on_lines(x, toward, [a, b])?;
+                let (lambda, u) = closest_on_lines(x, toward, [a, b])?;
                 if !(-1e-3..=1.0 + 1e-3).contains(&u) {
                     return None;
                 }
+                nearest = nearest.min(lambda.abs());
             }
+            let allowed = 0.5 * EEE_EPS / nearest;
             let w = toward / toward.dot(-e.direction) + e.direction;
             let w = glam::DVec2::new(w.dot(e.ex), w.dot(e.ey));
             let n = e.polygon.len();
@@ -4373,6 +4475,7 @@ mod tests {
                     (a + (b - a) * t - w).length()
                 })
                 .reduce(f64::min)
+                .map(|off| off - allowed)
         };
         for d in eee {
             for x in [d.a.position(), d.b.position()] {
@@ -4383,36 +4486,12 @@ mod tests {
                 assert!(best.is_some_and(|b| b < 1e-4), "{x}: {best:?}");
             }
         }
-        let edges = EmitterEdge::around(&EmitterPoint::corners(&e));
-        let candidates = all_eee_candidates(
-            &faces,
-            &occluders,
-            &edges,
-            e.direction,
-            &|_, _| true,
-            &[],
-            EEE_EPS,
-        );
-        let (mut every, mut every_st) = (Vec::new(), VisibilityStats::default());
-        trace_eee_candidates(
-            &faces,
-            &edges,
-            e.direction,
-            &candidates,
-            OUTLINE_EEE_SAMPLES,
-            0,
-            EEE_EPS,
-            &mut every,
-            &mut every_st,
-        );
-        assert_eq!(eee, &every[..]);
+        let (chords, edges) =
+            assert_outline_eee_is_the_complete_sources(&faces, &occluders, &e, &|_, _| true, eee);
         assert_eq!(
-            (st.eee_candidates, st.eee_swaths, st.e4_lines),
-            (
-                every_st.eee_candidates,
-                every_st.eee_swaths,
-                every_st.e4_lines
-            )
+            chords < edges,
+            skips,
+            "{degrees}°: {chords} chords, {edges} edges"
         );
     }
 
