@@ -116,9 +116,14 @@ pub fn grade_cuts(
     splits
 }
 
+/// How much longer than twice a distance a piece must be to be cut: exact ties (a line
+/// across a square face from edge to edge, its middle half its length from both) stay
+/// uncut whatever rounding a scaled or moved copy of the face adds.
+const TIE_SLACK: f64 = 1e-9;
+
 /// The parameters (in (0, 1), increasing) where segment `a`–`b` is cut at midpoints,
 /// recursively, while a piece is longer than twice `distance` of its middle and than
-/// `2 min_len`.
+/// `2 min_len` (beyond [`TIE_SLACK`]).
 fn bisect(a: DVec3, b: DVec3, distance: &dyn Fn(DVec3) -> f64, min_len: f64) -> Vec<f64> {
     let len = a.distance(b);
     let mut out = Vec::new();
@@ -126,7 +131,8 @@ fn bisect(a: DVec3, b: DVec3, distance: &dyn Fn(DVec3) -> f64, min_len: f64) -> 
     while let Some((s0, s1)) = pieces.pop() {
         let piece = (s1 - s0) * len;
         let mid = 0.5 * (s0 + s1);
-        if piece > 2.0 * min_len && piece > 2.0 * distance(a + (b - a) * mid) {
+        let longer = |d: f64| piece > 2.0 * d * (1.0 + TIE_SLACK);
+        if longer(min_len) && longer(distance(a + (b - a) * mid)) {
             out.push(mid);
             pieces.push((s0, mid));
             pieces.push((mid, s1));
@@ -142,6 +148,46 @@ mod tests {
     use crate::mesh::prepare_instance;
     use crate::mesh::topology::tests::cube;
     use crate::visibility::{intersection_boundaries, SceneFaces};
+
+    /// A line across a 3 × 1 face from its bottom edge to its top, its middle half its length
+    /// from both and farther from the sides (an exact tie): uncut, and uncut alike when the
+    /// face is scaled or moved off exact coordinates (the rounding must not break the tie),
+    /// for lines at many places across it.
+    #[test]
+    fn an_exact_tie_is_cut_alike_at_every_scale_and_offset() {
+        let square = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(3.0, 0.0, 0.0),
+            DVec3::new(3.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        let cuts = |k: f64, offset: DVec3, x: f64| {
+            let p = square.map(|c| c * k + offset);
+            let boundary = |q: DVec3| {
+                (0..4)
+                    .map(|i| segment_distance(q, p[i], p[(i + 1) % 4]))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let (a, b) = (
+                DVec3::new(x, 0.0, 0.0) * k + offset,
+                DVec3::new(x, 1.0, 0.0) * k + offset,
+            );
+            bisect(a, b, &boundary, 1e-3 * k)
+        };
+        for i in 1..40 {
+            // Where the bottom and top edges are the nearest.
+            let x = 0.5 + i as f64 / 20.0;
+            let exact = cuts(1.0, DVec3::ZERO, x);
+            assert!(exact.is_empty(), "{x}: {exact:?}");
+            for j in 0..50 {
+                // Scales from 1e-3 to 1e3, offsets up to 1e3 (deterministic).
+                let u = (j as f64 * 0.618_033_988_749_895).fract();
+                let k = 10f64.powf(6.0 * u - 3.0);
+                let offset = DVec3::new(1e3 * u, -7.0 * j as f64, 3.3 * j as f64);
+                assert_eq!(cuts(k, offset, x), exact, "{x}, scale {k}, offset {offset}");
+            }
+        }
+    }
 
     /// A 0.6 box and a 0.4 box resting on a 2 × 2 plate of two triangles (diagonal
     /// x = −z), one on each side of the diagonal, the first's corner (0.3, −0.35) 0.035

@@ -16,6 +16,16 @@ use glam::DVec3;
 use super::{FaceRef, SceneFaces, TracePoint};
 use crate::geom::Aabb;
 
+/// Distances to a plane below this fraction of the faces' size are rounding (a face scaled
+/// or moved off exact coordinates): taken as on the plane, whatever their sign.
+const ROUNDING_SLACK: f64 = 1e-12;
+
+/// The rounding slack of two faces' plane distances ([`ROUNDING_SLACK`] of their extent).
+fn rounding(a: &[DVec3; 3], b: &[DVec3; 3]) -> f64 {
+    let pts = [a[0], a[1], a[2], b[0], b[1], b[2]];
+    ROUNDING_SLACK * Aabb::from_points(&pts).diagonal()
+}
+
 /// Signed distances of `tri`'s corners to the plane of `other`.
 fn plane_distances(tri: &[DVec3; 3], other: &[DVec3; 3]) -> Option<[f64; 3]> {
     let n = (other[1] - other[0])
@@ -98,7 +108,7 @@ pub fn intersection_segments(
         else {
             continue;
         };
-        let Some(meeting) = meeting(&dr, &df, eps) else {
+        let Some(meeting) = meeting(&dr, &df, eps, rounding(&tri, &other)) else {
             continue;
         };
         if let Meeting::Contact(a, b) = meeting {
@@ -179,24 +189,27 @@ enum Meeting {
 
 /// Whether (and how) a face meets a receiver's plane in a line, from the receiver's
 /// corners' distances to the face's plane (`dr`) and the face's corners' distances to the
-/// receiver's plane (`df`), with tolerance `eps` (see [`intersection_segments`]).
-fn meeting(dr: &[f64; 3], df: &[f64; 3], eps: f64) -> Option<Meeting> {
+/// receiver's plane (`df`), with tolerance `eps` (see [`intersection_segments`]); distances
+/// within `round` are rounding, on the plane.
+fn meeting(dr: &[f64; 3], df: &[f64; 3], eps: f64, round: f64) -> Option<Meeting> {
     // The receiver's corners clearly off the other plane (beyond ε), on both sides, so the
     // line is placed robustly on it. The other face need only cross the receiver's plane
     // strictly, with some corner beyond ε (not in contact): its edge may graze that plane
     // within ε, as where a box's corner edge runs within ε of the receiver and the receiver
     // enters the box through the face beside that edge.
-    let sides = |d: &[f64; 3]| d.iter().any(|x| *x > 0.0) && d.iter().any(|x| *x < 0.0);
+    let sides = |d: &[f64; 3]| d.iter().any(|x| *x > round) && d.iter().any(|x| *x < -round);
     if !(dr.iter().all(|x| x.abs() > eps) && sides(dr)) {
         return None;
     }
     let on: Vec<usize> = (0..3).filter(|&k| df[k].abs() <= eps).collect();
     if let [a, b] = on[..] {
         // An edge within ε of the plane: the face crosses the plane beside that edge if both
-        // its ends lie strictly across from the third corner (where they are on both sides,
-        // or on it, the crossing between them is rounding); otherwise it rests on the plane.
+        // its ends lie strictly across from the third corner, beyond rounding (where they are
+        // on both sides, or on it, the crossing between them is rounding); otherwise it rests
+        // on the plane.
         let third = df[3 - a - b];
-        return Some(if df[a] * third < 0.0 && df[b] * third < 0.0 {
+        let across = |d: f64| d * third < 0.0 && d.abs() > round;
+        return Some(if across(df[a]) && across(df[b]) {
             Meeting::Pierced
         } else {
             Meeting::Contact(a, b)
@@ -228,7 +241,9 @@ fn across_touching_edge_pierces(
         }
         let next = mesh.face_positions(f as usize);
         match (plane_distances(tri, &next), plane_distances(&next, tri)) {
-            (Some(dr), Some(df)) => meeting(&dr, &df, eps) == Some(Meeting::Pierced),
+            (Some(dr), Some(df)) => {
+                meeting(&dr, &df, eps, rounding(tri, &next)) == Some(Meeting::Pierced)
+            }
             _ => false,
         }
     })
@@ -346,10 +361,19 @@ mod tests {
     /// body, so the closed tops get no contact lines (the top of one inside the other's
     /// outline is the other's top too: nothing there is hidden). The sides pierce each
     /// other's sides: those lines are kept.
+    /// Likewise with the second box a rounding hair lower or higher (as scaling a file off
+    /// exact coordinates leaves it): its sides' edges within rounding of the planes count as
+    /// on them, whatever their sign.
     #[test]
     fn a_face_touching_a_closed_receiver_from_behind_makes_no_line() {
+        for dy in [0.0, -1e-16, 1e-16, -3e-15] {
+            touching_from_behind_makes_no_line(dy);
+        }
+    }
+
+    fn touching_from_behind_makes_no_line(dy: f64) {
         let (ap, at) = cube(DVec3::ZERO, 1.0);
-        let (bp, bt) = cube(DVec3::new(0.5, 0.0, 0.5), 1.0);
+        let (bp, bt) = cube(DVec3::new(0.5, dy, 0.5), 1.0);
         let prepared = Prepared {
             instances: vec![
                 prepare_instance(&ap, &at, 0.0),
@@ -364,7 +388,10 @@ mod tests {
                 .face_normals[faces.faces[g as usize].face as usize];
             let segments = intersection_segments(&faces, g, EPS);
             if n.y.abs() > 0.5 {
-                assert!(segments.is_empty(), "face {g} (normal {n}): {segments:?}");
+                assert!(
+                    segments.is_empty(),
+                    "dy {dy}, face {g} (normal {n}): {segments:?}"
+                );
             } else {
                 sides += segments.len();
             }

@@ -495,7 +495,8 @@ fn soft_sun_eee_swaths_over_intersecting_boxes_are_valid_and_deterministic() {
 /// 1e3 (ε relative, the light's size scaled with its node) and moved 1e6 away bakes to the
 /// same refined topology (triangles and vertices per primitive, so the refinement decided
 /// every split alike) with the same values to f32 rounding; with the area-light events
-/// (EV, VE and EEE: `--area-events=all`) too.
+/// (EV, VE and EEE: `--area-events=all`) too; and so does a soft sun over the intersecting
+/// boxes, whose contacts within rounding of a plane are contacts whatever their sign.
 #[test]
 fn soft_bake_is_scale_and_offset_invariant() {
     use epsbake::visibility::area::AreaEvents;
@@ -505,19 +506,32 @@ fn soft_bake_is_scale_and_offset_invariant() {
         AreaEvents::CornersAndEdges,
         AreaEvents::All,
     ] {
-        soft_bake_is_scale_and_offset_invariant_with(events);
+        let opts = BakeOptions {
+            area_events: events,
+            ..analytic(0.02)
+        };
+        soft_bake_is_scale_and_offset_invariant_with("rect_light_over_plane.glb", &opts);
+    }
+    // A 5° soft sun over the intersecting boxes (coplanar tops and bottoms, sides ending in
+    // each other's planes): with all its events its EEE swaths run along edges of
+    // directions, from lines started beyond the scene.
+    for events in [AreaEvents::Off, AreaEvents::All] {
+        let sun = BakeOptions {
+            area_events: events,
+            scene_lights: false,
+            suns: vec![epsbake::geom::DVec3::new(-0.4, -1.0, 0.3)],
+            sun_angle_deg: 5.0,
+            ..analytic(0.02)
+        };
+        soft_bake_is_scale_and_offset_invariant_with("intersecting_boxes.glb", &sun);
     }
 }
 
-fn soft_bake_is_scale_and_offset_invariant_with(events: epsbake::visibility::area::AreaEvents) {
+fn soft_bake_is_scale_and_offset_invariant_with(name: &str, opts: &BakeOptions) {
     use crate::robust::{output_size, under_root};
-    let name = "rect_light_over_plane.glb";
-    let opts = BakeOptions {
-        area_events: events,
-        ..analytic(0.02)
-    };
+    let events = opts.area_events;
     let bake =
-        |scene: &epsbake::scene::Scene| epsbake::bake(scene, &opts, &NoProgress).expect("bake");
+        |scene: &epsbake::scene::Scene| epsbake::bake(scene, opts, &NoProgress).expect("bake");
     let base_scene = epsbake::scene::load(&fixture(name)).unwrap();
     let base = bake(&base_scene);
     let reference = output_size(&base_scene, &base);
@@ -530,7 +544,11 @@ fn soft_bake_is_scale_and_offset_invariant_with(events: epsbake::visibility::are
         let moved = bake(&scene);
         let ratio = moved.tolerance.eps / (k * base.tolerance.eps);
         assert!((ratio - 1.0).abs() < 1e-6, "{root}: ε ratio {ratio}");
-        assert_eq!(output_size(&scene, &moved), reference, "{root}, {events:?}");
+        assert_eq!(
+            output_size(&scene, &moved),
+            reference,
+            "{name} {root}, {events:?}"
+        );
         for (a, b) in base.primitives.iter().zip(&moved.primitives) {
             let worst = a
                 .factor
@@ -540,7 +558,7 @@ fn soft_bake_is_scale_and_offset_invariant_with(events: epsbake::visibility::are
                 .fold(0.0f32, f32::max);
             assert!(
                 worst <= 1e-5,
-                "{root}, {events:?}: values differ by {worst}"
+                "{name} {root}, {events:?}: values differ by {worst}"
             );
         }
     }
