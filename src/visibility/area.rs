@@ -4238,27 +4238,31 @@ mod tests {
         for (s, p) in scenes.iter().enumerate() {
             let occluders = [1, 2];
             let faces = SceneFaces::new(p, &[0], &occluders, 30.0);
-            let (outlines, _) = area_boundaries(
-                &faces,
-                &occluders,
-                &lights,
-                AreaEvents::CornersAndEdges,
-                EEE_EPS,
-            );
-            let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, EEE_EPS);
-            assert!(
-                st.eee_swaths > 0 && st.eee_segments > 0,
-                "scene {s}: {st:?}"
-            );
-            assert_eq!(all[..outlines.len()], outlines[..], "scene {s}");
-            let eee = &all[outlines.len()..];
-            assert_eq!(eee.len() as u64, st.eee_segments);
-            assert!(eee.iter().all(|d| d.receiver.instance == 0));
+            let eee = &outline_eee_segments(&faces, &occluders, &lights);
             // A disk's polygon is within ε of its circle: no chord skips a corner.
             let (chords, edges) =
                 assert_outline_eee_is_the_complete_sources(&faces, &occluders, &e, &casts, eee);
             assert_eq!(chords, edges, "scene {s}");
         }
+    }
+
+    /// The EEE segments of `lights` (one outline emitter) over the ground (instance 0): with
+    /// [`AreaEvents::All`] they come after the events [`AreaEvents::CornersAndEdges`] gives
+    /// (unchanged), there are some, all on the ground.
+    fn outline_eee_segments(
+        faces: &SceneFaces,
+        occluders: &[usize],
+        lights: &[Light],
+    ) -> Vec<Discontinuity> {
+        let edges = AreaEvents::CornersAndEdges;
+        let (outlines, _) = area_boundaries(faces, occluders, lights, edges, EEE_EPS);
+        let (all, st) = area_boundaries(faces, occluders, lights, AreaEvents::All, EEE_EPS);
+        assert!(st.eee_swaths > 0 && st.eee_segments > 0, "{st:?}");
+        assert_eq!(all[..outlines.len()], outlines[..]);
+        let eee = all[outlines.len()..].to_vec();
+        assert_eq!(eee.len() as u64, st.eee_segments);
+        assert!(eee.iter().all(|d| d.receiver.instance == 0));
+        eee
     }
 
     /// The outline EEE segments `eee` of emitter `e` against the complete source's
@@ -4421,23 +4425,7 @@ mod tests {
         assert!(e.distant && e.polygon.len() > MAX_EVENT_CORNERS);
         let occluders = [1, 2];
         let faces = SceneFaces::new(&p, &[0], &occluders, 30.0);
-        let lights = [sun];
-        let (outlines, _) = area_boundaries(
-            &faces,
-            &occluders,
-            &lights,
-            AreaEvents::CornersAndEdges,
-            EEE_EPS,
-        );
-        let (all, st) = area_boundaries(&faces, &occluders, &lights, AreaEvents::All, EEE_EPS);
-        assert!(
-            st.eee_swaths > 0 && st.eee_segments > 0,
-            "{degrees}°: {st:?}"
-        );
-        assert_eq!(all[..outlines.len()], outlines[..]);
-        let eee = &all[outlines.len()..];
-        assert_eq!(eee.len() as u64, st.eee_segments);
-        assert!(eee.iter().all(|d| d.receiver.instance == 0));
+        let eee = &outline_eee_segments(&faces, &occluders, &[sun]);
         let sheet_edges: Vec<[DVec3; 2]> = [1, 2]
             .iter()
             .flat_map(|&i| {

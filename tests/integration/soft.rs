@@ -49,6 +49,30 @@ fn mean_error(
     (r.mean_abs_error, tris)
 }
 
+/// The bakes of `input` with two threads (`two`) and one (`one`) are byte-identical (`what`
+/// names them), validator-clean, and keep the input's open boundary (its length and edge
+/// count): crack-free.
+fn assert_deterministic_valid_crack_free(
+    input: &std::path::Path,
+    two: &std::path::Path,
+    one: &std::path::Path,
+    what: &str,
+) {
+    assert_valid(&[two]);
+    assert_eq!(
+        std::fs::read(two).unwrap(),
+        std::fs::read(one).unwrap(),
+        "{what} depends on the thread count"
+    );
+    let (bi, ni, _) = open_edges(input);
+    let (bo, no, _) = open_edges(two);
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "{what}: boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni, "{what}");
+}
+
 fn analytic(tolerance: f64) -> BakeOptions {
     BakeOptions {
         method: Method::Analytic,
@@ -403,19 +427,7 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
         a.extend(["--tolerance", "0.02", "--threads", threads, "-q"]);
         epsbake_ok(&a);
     }
-    assert_valid(&[&c2]);
-    assert_eq!(
-        std::fs::read(&c2).unwrap(),
-        std::fs::read(&c1).unwrap(),
-        "the Cornell box output depends on the thread count"
-    );
-    let (bi, ni, _) = open_edges(&cornell);
-    let (bo, no, _) = open_edges(&c2);
-    assert!(
-        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
-        "Cornell boundary {bi} → {bo}"
-    );
-    assert_eq!(no, ni);
+    assert_deterministic_valid_crack_free(&cornell, &c2, &c1, "the Cornell box output");
     let opts = BakeOptions {
         emissive_lights: true,
         scene_lights: false,
@@ -460,19 +472,7 @@ fn soft_sun_eee_swaths_over_intersecting_boxes_are_valid_and_deterministic() {
             "-q",
         ]);
     }
-    assert_valid(&[&o2]);
-    assert_eq!(
-        std::fs::read(&o2).unwrap(),
-        std::fs::read(&o1).unwrap(),
-        "the output depends on the thread count"
-    );
-    let (bi, ni, _) = open_edges(&input);
-    let (bo, no, _) = open_edges(&o2);
-    assert!(
-        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
-        "boundary {bi} → {bo}"
-    );
-    assert_eq!(no, ni);
+    assert_deterministic_valid_crack_free(&input, &o2, &o1, "the output");
     let opts = BakeOptions {
         area_events: epsbake::visibility::area::AreaEvents::All,
         scene_lights: false,
@@ -710,19 +710,7 @@ fn cornell_floor_is_split_along_each_block_footprint() {
             "-q",
         ]);
     }
-    assert_valid(&[&o2]);
-    assert_eq!(
-        std::fs::read(&o2).unwrap(),
-        std::fs::read(&o1).unwrap(),
-        "the output depends on the thread count"
-    );
-    let (bi, ni, _) = open_edges(&path);
-    let (bo, no, _) = open_edges(&o2);
-    assert!(
-        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
-        "boundary {bi} → {bo}"
-    );
-    assert_eq!(no, ni);
+    assert_deterministic_valid_crack_free(&path, &o2, &o1, "the output");
 }
 
 /// Whether `x` lies within 1e-6 of the convex polygon `corners` (counter-clockwise in x, z)
