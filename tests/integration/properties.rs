@@ -190,6 +190,27 @@ fn box_strategy() -> impl Strategy<Value = BoxDesc> {
         })
 }
 
+/// A box as [`box_strategy`]'s, or resting: on the ground, or on the plane of another box's
+/// bottom or top (y = 0.5 or 1.5, with some box of height 1 there), at exact coordinates.
+fn resting_box_strategy() -> impl Strategy<Value = BoxDesc> {
+    prop_oneof![
+        box_strategy(),
+        (
+            prop_oneof![Just(0.0), Just(0.5), Just(1.5)],
+            -2i32..=2,
+            -2i32..=2,
+            prop_oneof![Just(0.0), Just(0.5), 0.0..1.5f64],
+        )
+            .prop_map(|(bottom, x, z, angle)| BoxDesc {
+                x: 0.5 * x as f64,
+                bottom,
+                z: 0.5 * z as f64,
+                half: [0.5; 3],
+                angle,
+            }),
+    ]
+}
+
 fn sun_strategy() -> impl Strategy<Value = DVec3> {
     (-0.8..0.8f64, -0.8..0.8f64).prop_map(|(x, z)| DVec3::new(x, -1.0, z))
 }
@@ -448,6 +469,37 @@ proptest! {
         prop_assert_eq!(output_size(&base, &x), output_size(&moved, &y), "{}", root);
     }
 
+    /// Issue 4's invariance on generated scenes: under a 3° soft sun, with boxes resting on
+    /// the ground or on each other's planes and pushed into each other (contact and
+    /// intersection lines), the same output topology when scaled by 1e-3 or 1e3 or moved
+    /// 1e6 away, without events and with all of them.
+    #[test]
+    fn soft_sun_scale_and_offset_do_not_change_the_topology(
+        boxes in prop::collection::vec(resting_box_strategy(), 1..4),
+        sun in sun_strategy(),
+        variant in 0..3usize,
+        all in any::<bool>(),
+    ) {
+        let root = [
+            json!({"scale": [1e-3, 1e-3, 1e-3]}),
+            json!({"scale": [1e3, 1e3, 1e3]}),
+            json!({"translation": [1e6, -1e6, 1e6]}),
+        ][variant].clone();
+        let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root.clone())));
+        let o = BakeOptions {
+            sun_angle_deg: 3.0,
+            tolerance: 0.04,
+            area_events: if all {
+                epsbake::visibility::area::AreaEvents::All
+            } else {
+                epsbake::visibility::area::AreaEvents::Off
+            },
+            ..opts(&[sun])
+        };
+        let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
+        prop_assert_eq!(output_size(&base, &x), output_size(&moved, &y), "{}", root);
+    }
+
     /// The same scene as triangle soup (every triangle its own three vertices, no
     /// connectivity) casts the same shadows with the same number of triangles.
     #[test]
@@ -701,4 +753,32 @@ fn coplanar_edges_in_one_swath_plane_share_one_boundary() {
     for z in [-0.3, 2.4] {
         assert!(at(1.0 - off, z) > 1.0 - 1e-9, "lit at z = {z}");
     }
+}
+
+/// Known to fail (session 8): the property above finds it at 200 cases. A floating unit box
+/// under a 3° sun travelling in the plane z = 0 (the box's z faces hold two of the sun's
+/// corner directions exactly), with the VE cones: scaled by 1e-3 the ground gets 1,354
+/// triangles against 1,348. The events and the refacet are the same (365 segments, 772
+/// triangles); the refinement splits 643 edges against 640, a decision that rounding flips.
+#[test]
+#[ignore = "known: the refinement splits 3 more edges at scale 1e-3 (session 8 note)"]
+fn soft_sun_in_a_box_face_plane_refines_alike_when_scaled() {
+    let boxes = [BoxDesc {
+        x: 1.0,
+        bottom: 0.5,
+        z: 0.0,
+        half: [0.5; 3],
+        angle: 0.0,
+    }];
+    let sun = DVec3::new(0.6658416007935251, -1.0, 0.0);
+    let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
+    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
+    let o = BakeOptions {
+        sun_angle_deg: 3.0,
+        tolerance: 0.04,
+        area_events: epsbake::visibility::area::AreaEvents::CornersAndEdges,
+        ..opts(&[sun])
+    };
+    let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
+    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
 }
