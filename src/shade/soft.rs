@@ -197,6 +197,11 @@ thread_local! {
     static MARKS: std::cell::RefCell<Marks> = std::cell::RefCell::new(Marks::default());
 }
 
+/// Relative margin under which a caster's longest edge counts as shorter than the receiving
+/// triangle's in [`SoftShader::shaft`]: exact ties stay ties whatever a scaled or moved copy
+/// of the scene rounds.
+const SIZE_TIE: f64 = 1e-9;
+
 impl<'a> SoftShader<'a> {
     pub fn new(
         lights: &[Light],
@@ -349,7 +354,9 @@ impl<'a> SoftShader<'a> {
             let longest = (0..3)
                 .map(|k| (t[(k + 1) % 3] - t[k]).length())
                 .fold(0.0, f64::max);
-            found = if longest < small {
+            // Shorter beyond rounding: a caster as long as the triangle (a unit box's face
+            // over a unit grid cell's diagonal) is large at every scale.
+            found = if longest < small * (1.0 - SIZE_TIE) {
                 Shaft::SmallCaster
             } else {
                 Shaft::LargeCasters

@@ -755,13 +755,11 @@ fn coplanar_edges_in_one_swath_plane_share_one_boundary() {
     }
 }
 
-/// Known to fail (session 8): the property above finds it at 200 cases. A floating unit box
-/// under a 3° sun travelling in the plane z = 0 (the box's z faces hold two of the sun's
-/// corner directions exactly), with the VE cones: scaled by 1e-3 the ground gets 1,354
-/// triangles against 1,348. The events and the refacet are the same (365 segments, 772
-/// triangles); the refinement splits 643 edges against 640, a decision that rounding flips.
+/// A case the property above found (at 200 cases): a floating unit box under a 3° sun
+/// travelling in the plane z = 0, with the VE cones. A ground triangle as long as the box's
+/// face diagonal had the box as a "small caster" (forcing its split) at scale 1e-3 and not
+/// at 1: the ground got 1,354 triangles against 1,348.
 #[test]
-#[ignore = "known: the refinement splits 3 more edges at scale 1e-3 (session 8 note)"]
 fn soft_sun_in_a_box_face_plane_refines_alike_when_scaled() {
     let boxes = [BoxDesc {
         x: 1.0,
