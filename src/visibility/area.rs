@@ -89,7 +89,7 @@ use super::{
     VisibilityStats,
 };
 use crate::accel::Ray;
-use crate::geom::{segment_distance, Aabb};
+use crate::geom::{segment_distance, segments_distance, Aabb};
 use crate::mesh::NONE;
 use crate::scene::{Emitter, Light, LightKind};
 
@@ -1559,7 +1559,7 @@ const EEE_MAX_DEPTH: u32 = 48;
 
 impl<'a> Eee<'a> {
     /// The swath of emitter edge `emitter` (lit side `away`) and occluder edges `natives`;
-    /// None unless both are edges.
+    /// None unless both are edges whose lines do not meet.
     fn new(
         faces: &'a SceneFaces<'a>,
         emitter: EmitterEdge,
@@ -1575,6 +1575,17 @@ impl<'a> Eee<'a> {
         };
         let (p, op) = edge_of(&natives[0])?;
         let (q, oq) = edge_of(&natives[1])?;
+        // Edges whose lines meet (within ε: at an end, of two instances a duplicated part's
+        // corner; where parts touch or cross; coplanar edges, as two boxes' tops in one
+        // plane): the family's lines all pass through where they meet, a VE wedge, meeting
+        // the edges there within them or not as rounding decides.
+        let n = (p[1] - p[0]).cross(q[1] - q[0]);
+        let lines_meet = n.length_squared()
+            > 1e-24 * (p[1] - p[0]).length_squared() * (q[1] - q[0]).length_squared()
+            && (q[0] - p[0]).dot(n).abs() <= eps * n.length();
+        if lines_meet || segments_distance(p[0], p[1], q[0], q[1]) <= eps {
+            return None;
+        }
         Some(Eee {
             faces,
             edge: emitter,

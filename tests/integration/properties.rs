@@ -780,3 +780,125 @@ fn soft_sun_in_a_box_face_plane_refines_alike_when_scaled() {
     let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
     assert_eq!(output_size(&base, &x), output_size(&moved, &y));
 }
+
+/// A case the property above found (at 400 cases): a box duplicated in place (two
+/// instances, every edge twice) resting on the ground under a vertical 3° sun, with all
+/// events. The EEE pairs of edges meeting at a corner are VE wedges through it, whose lines
+/// met the edges "within them" at their ends as rounding decided: scaled by 1e-3, 970 EEE
+/// segments against 813 and 1,738 ground triangles against 1,530. Such pairs make no EEE
+/// swath, and the duplicate adds none.
+#[test]
+fn a_box_duplicated_in_place_bakes_alike_when_scaled() {
+    let b = BoxDesc {
+        x: 0.0,
+        bottom: 0.0,
+        z: -0.5,
+        half: [0.5; 3],
+        angle: 0.5,
+    };
+    let sun = DVec3::new(0.0, -1.0, 0.0);
+    let o = |events| BakeOptions {
+        sun_angle_deg: 3.0,
+        tolerance: 0.04,
+        area_events: events,
+        ..opts(&[sun])
+    };
+    use epsbake::visibility::area::AreaEvents;
+    let boxes = [b.clone(), b];
+    let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
+    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
+    let (x, y) = (
+        analytic(&base, &o(AreaEvents::All)),
+        analytic(&moved, &o(AreaEvents::All)),
+    );
+    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
+    let edges = analytic(&base, &o(AreaEvents::CornersAndEdges));
+    let segments = |b: &epsbake::Bake| b.analytic.as_ref().unwrap().visibility.eee_segments;
+    assert_eq!((segments(&x), segments(&edges)), (0, 0));
+}
+
+/// A 5° soft sun over two floating boxes, the upper one turned and offset, with
+/// `--area-events=all`: the EEE swaths of its outline through an edge of each box (skew) are
+/// traced (the sun's edges are edges of directions), and the output is validator-clean,
+/// crack-free, independent of the thread count and within the tolerance of the truth.
+#[test]
+fn soft_sun_eee_swaths_over_two_boxes_are_valid_and_deterministic() {
+    let boxes = [
+        BoxDesc {
+            x: 0.0,
+            bottom: 0.8,
+            z: 0.0,
+            half: [0.5; 3],
+            angle: 0.0,
+        },
+        BoxDesc {
+            x: 0.5,
+            bottom: 2.2,
+            z: 0.3,
+            half: [0.4, 0.3, 0.4],
+            angle: 0.5,
+        },
+    ];
+    let dir = tempdir();
+    let input = dir.path().join("two_boxes.glb");
+    std::fs::write(&input, scene_glb_under(&boxes, None)).unwrap();
+    let (o2, o1) = (dir.path().join("t2.glb"), dir.path().join("t1.glb"));
+    for (o, threads) in [(&o2, "2"), (&o1, "1")] {
+        epsbake_ok(&[
+            "bake",
+            s(&input),
+            "-o",
+            s(o),
+            "--sun",
+            "-0.4,-1,0.3",
+            "--sun-angle",
+            "5",
+            "--area-events=all",
+            "--tolerance",
+            "0.02",
+            "--threads",
+            threads,
+            "-q",
+        ]);
+    }
+    assert_valid(&[&o2]);
+    assert_eq!(
+        std::fs::read(&o2).unwrap(),
+        std::fs::read(&o1).unwrap(),
+        "the output depends on the thread count"
+    );
+    let (bi, ni, _) = crate::analytic::open_edges(&input);
+    let (bo, no, _) = crate::analytic::open_edges(&o2);
+    assert!(
+        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
+        "boundary {bi} → {bo}"
+    );
+    assert_eq!(no, ni);
+    let scene = scene_of(&boxes);
+    let o = BakeOptions {
+        sun_angle_deg: 5.0,
+        tolerance: 0.02,
+        area_events: epsbake::visibility::area::AreaEvents::All,
+        ..opts(&[DVec3::new(-0.4, -1.0, 0.3)])
+    };
+    let bake = analytic(&scene, &o);
+    let v = &bake.analytic.as_ref().expect("analytic stats").visibility;
+    assert!(v.eee_swaths > 0 && v.eee_segments > 0, "{v:?}");
+    let report = epsbake::reference::truth::compare(
+        &scene,
+        &bake.primitives,
+        &bake.lights,
+        0,
+        &epsbake::accel::Bvh::build(&bake.plan.occluder_triangles(&scene)),
+        &bake.tolerance,
+        256,
+        2000,
+        0.0,
+        11,
+    );
+    assert!(
+        report.mean_abs_error <= 0.02,
+        "mean error {}",
+        report.mean_abs_error
+    );
+}

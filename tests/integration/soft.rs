@@ -442,55 +442,6 @@ fn area_events_split_the_ground_along_each_corners_shadow() {
     assert!(err <= 0.02, "Cornell box mean error with EEE swaths {err}");
 }
 
-/// A 5° soft sun over the two intersecting boxes with `--area-events=all`: the EEE swaths of
-/// its outline through an edge of each box are traced (the sun's edges are edges of
-/// directions), and the output is validator-clean, crack-free, independent of the thread
-/// count and within the tolerance of the truth.
-#[test]
-fn soft_sun_eee_swaths_over_intersecting_boxes_are_valid_and_deterministic() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = fixture("intersecting_boxes.glb");
-    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    let (o2, o1) = (dir.path().join("t2.glb"), dir.path().join("t1.glb"));
-    for (o, threads) in [(&o2, "2"), (&o1, "1")] {
-        let (i, o) = (s(&input), s(o));
-        epsbake_ok(&[
-            "bake",
-            &i,
-            "-o",
-            &o,
-            "--no-scene-lights",
-            "--sun",
-            "-0.4,-1,0.3",
-            "--sun-angle",
-            "5",
-            "--area-events=all",
-            "--tolerance",
-            "0.02",
-            "--threads",
-            threads,
-            "-q",
-        ]);
-    }
-    assert_deterministic_valid_crack_free(&input, &o2, &o1, "the output");
-    let opts = BakeOptions {
-        area_events: epsbake::visibility::area::AreaEvents::All,
-        scene_lights: false,
-        suns: vec![epsbake::geom::DVec3::new(-0.4, -1.0, 0.3)],
-        sun_angle_deg: 5.0,
-        ..analytic(0.02)
-    };
-    let scene = epsbake::scene::load(&input).expect("load");
-    let bake = epsbake::bake(&scene, &opts, &NoProgress).expect("bake");
-    let v = bake.analytic.expect("analytic stats").visibility;
-    assert!(v.eee_swaths > 0 && v.eee_segments > 0, "{v:?}");
-    let (err, _) = mean_error(&input, &opts, 2000, 256);
-    assert!(
-        err <= 0.02,
-        "mean error with the soft sun's EEE swaths {err}"
-    );
-}
-
 /// Issue 4's invariants under scale and offset: the rect-light fixture scaled by 1e-3 and
 /// 1e3 (ε relative, the light's size scaled with its node) and moved 1e6 away bakes to the
 /// same refined topology (triangles and vertices per primitive, so the refinement decided
