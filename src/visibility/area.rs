@@ -1554,6 +1554,8 @@ const EEE_SAMPLES: usize = 16;
 /// a short piece of the outline, whose conic the chord test bisects as it needs from its
 /// ends.
 const OUTLINE_EEE_SAMPLES: usize = 1;
+/// Fraction of a window (t) within which an E4 event counts as at its end.
+const EEE_END_BAND: f64 = 1e-6;
 /// Deepest bisection of a sample interval.
 const EEE_MAX_DEPTH: u32 = 48;
 
@@ -1972,7 +1974,8 @@ impl<'a> Eee<'a> {
     /// the line meets beyond it (a landing face's, or a blocker's in front of one): a crossing
     /// hidden behind that face changes nothing: the roots of a quadratic
     /// ([`Eee::e4_quadratic`]), kept where the line meets the edge within it (ε slack),
-    /// beyond the emitter, and is not hidden by more than ε.
+    /// beyond the emitter, and is not hidden by more than ε. Those within [`EEE_END_BAND`] of
+    /// the piece's ends, on either side, are kept too (see [`trace_eee`]).
     fn third_edge_events(&self, lo: f64, hi: f64) -> Vec<f64> {
         let nudge = 1e-9 * (hi - lo);
         let (Some(l0), Some(l1)) = (self.line(lo + nudge), self.line(hi - nudge)) else {
@@ -2016,8 +2019,9 @@ impl<'a> Eee<'a> {
             }
             let [g2, g1, g0] = self.e4_quadratic(third);
             let slack = self.eps / (third[1] - third[0]).length();
+            let band = EEE_END_BAND * (hi - lo);
             for t in quadratic_roots(g2, g1, g0) {
-                if t <= lo || t >= hi {
+                if t <= lo - band || t >= hi + band {
                     continue;
                 }
                 let Some(l) = self.line(t) else {
@@ -2388,13 +2392,33 @@ fn trace_eee(
     for (lo, hi) in eee.windows() {
         // The ends just inside (exactly at a cut the line lies along a face or through an
         // edge's end, where the tests are undecided).
+        // An E4 event at a window's end (within the band, either side: a third edge through
+        // the edge end its VEE line passes) leaves the line at the end sample as close to
+        // that edge as rounding puts it: the end sample keeps its place (its landing point
+        // joins the VEE line's) but takes the state from past the band.
+        let events = eee.third_edge_events(lo, hi);
+        let band = EEE_END_BAND * (hi - lo);
+        let at_end = |end: f64| events.iter().any(|&t| (t - end).abs() <= band);
         let nudge = 1e-9 * (hi - lo);
-        let sample = |t: f64| {
-            let t = t.clamp(lo + nudge, hi - nudge);
-            Sample {
-                t,
-                state: eee.state(t),
-            }
+        let (first, last) = (
+            if at_end(lo) {
+                lo + 2.0 * band
+            } else {
+                lo + nudge
+            },
+            if at_end(hi) {
+                hi - 2.0 * band
+            } else {
+                hi - nudge
+            },
+        );
+        let events: Vec<f64> = events
+            .into_iter()
+            .filter(|&t| t > first && t < last)
+            .collect();
+        let sample = |t: f64| Sample {
+            t: t.clamp(lo + nudge, hi - nudge),
+            state: eee.state(t.clamp(first, last)),
         };
         let mut grid: Vec<Sample> = (0..=steps)
             .map(|i| sample(lo + (hi - lo) * i as f64 / steps as f64))
@@ -2402,8 +2426,7 @@ fn trace_eee(
         // The state changes only at E4 events (the line crossing a third edge), so one
         // sample between each two consecutive ones sees every blocker and landing face, however
         // narrow; the bisection then finds the change between samples that differ.
-        let events = eee.third_edge_events(lo, hi);
-        let bounds: Vec<f64> = [lo].into_iter().chain(events).chain([hi]).collect();
+        let bounds: Vec<f64> = [first].into_iter().chain(events).chain([last]).collect();
         grid.extend(bounds.windows(2).map(|w| sample(0.5 * (w[0] + w[1]))));
         grid.sort_by(|a, b| a.t.total_cmp(&b.t));
         grid.dedup_by(|a, b| a.t == b.t);

@@ -902,3 +902,43 @@ fn soft_sun_eee_swaths_over_two_boxes_are_valid_and_deterministic() {
         report.mean_abs_error
     );
 }
+
+/// A case the property above found (at 400 cases): two unit boxes floating side by side with
+/// coplanar tops and bottoms, the second turned, under a vertical 3° sun, with all events.
+/// At the ends of EEE windows (VEE lines through a box corner) a third edge through the same
+/// corner gave an E4 event at the end itself, and the end sample's line, as close to that
+/// edge as rounding put it, was blocked or not: at scale 1e-3, 190 EEE segments against 197
+/// and 10 fewer ground triangles.
+#[test]
+fn eee_windows_ending_on_an_e4_event_bake_alike_when_scaled() {
+    let boxes = [
+        BoxDesc {
+            x: -1.0,
+            bottom: 1.5,
+            z: 0.0,
+            half: [0.5; 3],
+            angle: 0.0,
+        },
+        BoxDesc {
+            x: 0.0,
+            bottom: 1.5,
+            z: 0.0,
+            half: [0.5; 3],
+            angle: 0.27494377475050175,
+        },
+    ];
+    let sun = DVec3::new(0.0, -1.0, 0.0);
+    let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
+    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
+    let o = BakeOptions {
+        sun_angle_deg: 3.0,
+        tolerance: 0.04,
+        area_events: epsbake::visibility::area::AreaEvents::All,
+        ..opts(&[sun])
+    };
+    let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
+    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
+    let segments = |b: &epsbake::Bake| b.analytic.as_ref().unwrap().visibility.eee_segments;
+    assert!(segments(&x) > 0);
+    assert_eq!(segments(&x), segments(&y));
+}
