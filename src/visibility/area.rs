@@ -1471,11 +1471,7 @@ impl EmitterEdge {
     fn around(corners: &[EmitterPoint]) -> Vec<EmitterEdge> {
         let n = corners.len();
         (0..n)
-            .map(|k| EmitterEdge {
-                a: corners[k].p,
-                b: corners[(k + 1) % n].p,
-                distant: corners[k].distant,
-            })
+            .map(|k| chord_of(corners, [k, (k + 1) % n]))
             .collect()
     }
 
@@ -2008,6 +2004,7 @@ impl<'a> Eee<'a> {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         thirds.dedup();
+        let band = EEE_END_BAND * (hi - lo);
         let mut ts = Vec::new();
         for third in thirds {
             if self
@@ -2019,7 +2016,6 @@ impl<'a> Eee<'a> {
             }
             let [g2, g1, g0] = self.e4_quadratic(third);
             let slack = self.eps / (third[1] - third[0]).length();
-            let band = EEE_END_BAND * (hi - lo);
             for t in quadratic_roots(g2, g1, g0) {
                 if t <= lo - band || t >= hi + band {
                     continue;
@@ -2066,7 +2062,7 @@ impl<'a> Eee<'a> {
         if self.edge.distant {
             let origin = self.edges[0][0];
             let d = lines.map(|[p, q]| q - p);
-            let m: Vec<DVec3> = (0..3).map(|i| (lines[i][0] - origin).cross(d[i])).collect();
+            let m = [0, 1, 2].map(|i| (lines[i][0] - origin).cross(d[i]));
             let c = [d[1].cross(d[2]), d[2].cross(d[0]), d[0].cross(d[1])];
             let mut g = [0.0; 3];
             for i in 0..3 {
