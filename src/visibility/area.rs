@@ -4233,16 +4233,11 @@ mod tests {
         }
     }
 
-    #[test]
-    fn disk_eee_swaths_are_its_edges_swaths_where_lines_meet_both_edges() {
-        // The skew sheets, and a sheet and a turned box, under a disk of diameter 2 (a
-        // 100-odd-gon): with `all` its outline's EEE swaths are traced after the outlines'
-        // events (none before), and trying each pair on just the edges that reach its region
-        // loses nothing: the same segments as every pair the complete source finds on every
-        // edge, traced alike.
-        let [sheet1, sheet2] = skew_sheets();
+    /// The corners (bit 0: +x, bit 1: +y, bit 2: +z) of a 0.6 box, y from 0.8 to 1.4, turned
+    /// 0.4 rad about y and centred at x = −0.6.
+    fn turned_cube() -> Vec<DVec3> {
         let (sin, cos) = 0.4f64.sin_cos();
-        let cube: Vec<DVec3> = (0..8)
+        (0..8)
             .map(|k| {
                 let (x, y, z) = (
                     if k & 1 == 0 { -0.3 } else { 0.3 },
@@ -4251,7 +4246,18 @@ mod tests {
                 );
                 DVec3::new(cos * x + sin * z - 0.6, y, -sin * x + cos * z)
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn disk_eee_swaths_are_its_edges_swaths_where_lines_meet_both_edges() {
+        // The skew sheets, and a sheet and a turned box, under a disk of diameter 2 (a
+        // 100-odd-gon): with `all` its outline's EEE swaths are traced after the outlines'
+        // events (none before), and trying each pair on just the edges that reach its region
+        // loses nothing: the same segments as every pair the complete source finds on every
+        // edge, traced alike.
+        let [sheet1, sheet2] = skew_sheets();
+        let cube = turned_cube();
         let scenes = [
             prepared_exact(&[square(10.0, 0.0), sheet1.clone(), sheet2]),
             prepared_exact(&[square(10.0, 0.0), sheet1, (cube, cube_triangles())]),
@@ -4577,17 +4583,7 @@ mod tests {
     #[test]
     fn complete_eee_candidates_hold_every_pair_a_vee_line_names() {
         let [sheet1, sheet2] = skew_sheets();
-        let (sin, cos) = 0.4f64.sin_cos();
-        let cube: Vec<DVec3> = (0..8)
-            .map(|k| {
-                let (x, y, z) = (
-                    if k & 1 == 0 { -0.3 } else { 0.3 },
-                    if k & 2 == 0 { 0.8 } else { 1.4 },
-                    if k & 4 == 0 { -0.3 } else { 0.3 },
-                );
-                DVec3::new(cos * x + sin * z - 0.6, y, -sin * x + cos * z)
-            })
-            .collect();
+        let cube = turned_cube();
         let cube_tris = cube_triangles();
         let rect = |w: f64| {
             light(

@@ -14,7 +14,8 @@
 use epsbake::baked::BakedGeometry;
 use epsbake::geom::{DVec3, EpsilonSpec};
 use epsbake::scene::{GltfFile, Scene};
-use epsbake::BakeOptions;
+use epsbake::visibility::area::AreaEvents;
+use epsbake::{Bake, BakeOptions};
 use proptest::prelude::*;
 use serde_json::json;
 
@@ -220,6 +221,38 @@ fn opts(suns: &[DVec3]) -> BakeOptions {
         scene_lights: false,
         ..options(EpsilonSpec::default(), suns)
     }
+}
+
+/// A 3° soft sun along `sun` (nothing from the file) at `--tolerance 0.04`, with `events`.
+fn soft_sun(sun: DVec3, events: AreaEvents) -> BakeOptions {
+    BakeOptions {
+        sun_angle_deg: 3.0,
+        tolerance: 0.04,
+        area_events: events,
+        ..opts(&[sun])
+    }
+}
+
+/// Triangles and vertices in all, and per primitive ([`output_size`]).
+type OutputSize = (usize, usize, Vec<(usize, usize)>);
+
+/// The analytic bakes of `boxes` and of the same boxes under a root node `root`, each with
+/// its output size.
+fn bake_and_moved(
+    boxes: &[BoxDesc],
+    root: serde_json::Value,
+    o: &BakeOptions,
+) -> [(Bake, OutputSize); 2] {
+    [scene_of(boxes), scene_under(boxes, Some(root))].map(|scene| {
+        let bake = analytic(&scene, o);
+        let size = output_size(&scene, &bake);
+        (bake, size)
+    })
+}
+
+/// A bake's EEE segments.
+fn eee_segments(bake: &Bake) -> u64 {
+    bake.analytic.as_ref().unwrap().visibility.eee_segments
 }
 
 /// 2-D distance (x, z) from point `p` to segment `ab`.
@@ -485,19 +518,9 @@ proptest! {
             json!({"scale": [1e3, 1e3, 1e3]}),
             json!({"translation": [1e6, -1e6, 1e6]}),
         ][variant].clone();
-        let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root.clone())));
-        let o = BakeOptions {
-            sun_angle_deg: 3.0,
-            tolerance: 0.04,
-            area_events: if all {
-                epsbake::visibility::area::AreaEvents::All
-            } else {
-                epsbake::visibility::area::AreaEvents::Off
-            },
-            ..opts(&[sun])
-        };
-        let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
-        prop_assert_eq!(output_size(&base, &x), output_size(&moved, &y), "{}", root);
+        let events = if all { AreaEvents::All } else { AreaEvents::Off };
+        let [(_, x), (_, y)] = bake_and_moved(&boxes, root.clone(), &soft_sun(sun, events));
+        prop_assert_eq!(x, y, "{}", root);
     }
 
     /// The same scene as triangle soup (every triangle its own three vertices, no
@@ -769,16 +792,9 @@ fn soft_sun_in_a_box_face_plane_refines_alike_when_scaled() {
         angle: 0.0,
     }];
     let sun = DVec3::new(0.6658416007935251, -1.0, 0.0);
-    let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
-    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
-    let o = BakeOptions {
-        sun_angle_deg: 3.0,
-        tolerance: 0.04,
-        area_events: epsbake::visibility::area::AreaEvents::CornersAndEdges,
-        ..opts(&[sun])
-    };
-    let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
-    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
+    let o = soft_sun(sun, AreaEvents::CornersAndEdges);
+    let [(_, x), (_, y)] = bake_and_moved(&boxes, json!({"scale": [1e-3, 1e-3, 1e-3]}), &o);
+    assert_eq!(x, y);
 }
 
 /// A case the property above found (at 400 cases): a box duplicated in place (two
@@ -797,24 +813,15 @@ fn a_box_duplicated_in_place_bakes_alike_when_scaled() {
         angle: 0.5,
     };
     let sun = DVec3::new(0.0, -1.0, 0.0);
-    let o = |events| BakeOptions {
-        sun_angle_deg: 3.0,
-        tolerance: 0.04,
-        area_events: events,
-        ..opts(&[sun])
-    };
-    use epsbake::visibility::area::AreaEvents;
     let boxes = [b.clone(), b];
     let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
-    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
-    let (x, y) = (
-        analytic(&base, &o(AreaEvents::All)),
-        analytic(&moved, &o(AreaEvents::All)),
+    let [(x, xs), (_, ys)] = bake_and_moved(&boxes, root, &soft_sun(sun, AreaEvents::All));
+    assert_eq!(xs, ys);
+    let edges = analytic(
+        &scene_of(&boxes),
+        &soft_sun(sun, AreaEvents::CornersAndEdges),
     );
-    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
-    let edges = analytic(&base, &o(AreaEvents::CornersAndEdges));
-    let segments = |b: &epsbake::Bake| b.analytic.as_ref().unwrap().visibility.eee_segments;
-    assert_eq!((segments(&x), segments(&edges)), (0, 0));
+    assert_eq!((eee_segments(&x), eee_segments(&edges)), (0, 0));
 }
 
 /// A 5° soft sun over two floating boxes, the upper one turned and offset, with
@@ -861,46 +868,19 @@ fn soft_sun_eee_swaths_over_two_boxes_are_valid_and_deterministic() {
             "-q",
         ]);
     }
-    assert_valid(&[&o2]);
-    assert_eq!(
-        std::fs::read(&o2).unwrap(),
-        std::fs::read(&o1).unwrap(),
-        "the output depends on the thread count"
-    );
-    let (bi, ni, _) = crate::analytic::open_edges(&input);
-    let (bo, no, _) = crate::analytic::open_edges(&o2);
-    assert!(
-        (bo - bi).abs() <= 1e-6 * bi.max(1.0),
-        "boundary {bi} → {bo}"
-    );
-    assert_eq!(no, ni);
+    crate::soft::assert_deterministic_valid_crack_free(&input, &o2, &o1, "the output");
     let scene = scene_of(&boxes);
     let o = BakeOptions {
         sun_angle_deg: 5.0,
         tolerance: 0.02,
-        area_events: epsbake::visibility::area::AreaEvents::All,
+        area_events: AreaEvents::All,
         ..opts(&[DVec3::new(-0.4, -1.0, 0.3)])
     };
     let bake = analytic(&scene, &o);
     let v = &bake.analytic.as_ref().expect("analytic stats").visibility;
     assert!(v.eee_swaths > 0 && v.eee_segments > 0, "{v:?}");
-    let report = epsbake::reference::truth::compare(
-        &scene,
-        &bake.primitives,
-        &bake.lights,
-        0,
-        &epsbake::accel::Bvh::build(&bake.plan.occluder_triangles(&scene)),
-        &bake.tolerance,
-        256,
-        2000,
-        0.0,
-        11,
-    );
-    assert!(
-        report.mean_abs_error <= 0.02,
-        "mean error {}",
-        report.mean_abs_error
-    );
+    let err = crate::soft::truth_error(&scene, &bake, 2000, 256);
+    assert!(err <= 0.02, "mean error {err}");
 }
 
 /// A case the property above found (at 400 cases): two unit boxes floating side by side with
@@ -929,16 +909,8 @@ fn eee_windows_ending_on_an_e4_event_bake_alike_when_scaled() {
     ];
     let sun = DVec3::new(0.0, -1.0, 0.0);
     let root = json!({"scale": [1e-3, 1e-3, 1e-3]});
-    let (base, moved) = (scene_of(&boxes), scene_under(&boxes, Some(root)));
-    let o = BakeOptions {
-        sun_angle_deg: 3.0,
-        tolerance: 0.04,
-        area_events: epsbake::visibility::area::AreaEvents::All,
-        ..opts(&[sun])
-    };
-    let (x, y) = (analytic(&base, &o), analytic(&moved, &o));
-    assert_eq!(output_size(&base, &x), output_size(&moved, &y));
-    let segments = |b: &epsbake::Bake| b.analytic.as_ref().unwrap().visibility.eee_segments;
-    assert!(segments(&x) > 0);
-    assert_eq!(segments(&x), segments(&y));
+    let [(x, xs), (y, ys)] = bake_and_moved(&boxes, root, &soft_sun(sun, AreaEvents::All));
+    assert_eq!(xs, ys);
+    assert!(eee_segments(&x) > 0);
+    assert_eq!(eee_segments(&x), eee_segments(&y));
 }

@@ -21,19 +21,7 @@ fn mean_error(
         scene = epsbake::scene::with_ground_plane(scene, opts.ground_plane).expect("ground");
     }
     let bake = epsbake::bake(&scene, opts, &NoProgress).expect("bake");
-    let bvh = Bvh::build(&bake.plan.occluder_triangles(&scene));
-    let r = epsbake::reference::truth::compare(
-        &scene,
-        &bake.primitives,
-        &bake.lights,
-        0,
-        &bvh,
-        &bake.tolerance,
-        rays,
-        points,
-        0.0,
-        11,
-    );
+    let err = truth_error(&scene, &bake, points, rays);
     let tris = bake
         .primitives
         .iter()
@@ -46,13 +34,37 @@ fn mean_error(
         assert!(b.visibility.iter().all(|v| (0.0..=1.0).contains(v)));
         assert!(b.factor.iter().all(|v| (0.0..=1.0).contains(v)));
     }
-    (r.mean_abs_error, tris)
+    (err, tris)
+}
+
+/// Mean error of `bake`'s light 0 against the sampled truth: `points` random points on the
+/// receivers, `rays` per point.
+pub(crate) fn truth_error(
+    scene: &epsbake::scene::Scene,
+    bake: &epsbake::Bake,
+    points: usize,
+    rays: u32,
+) -> f64 {
+    let bvh = Bvh::build(&bake.plan.occluder_triangles(scene));
+    epsbake::reference::truth::compare(
+        scene,
+        &bake.primitives,
+        &bake.lights,
+        0,
+        &bvh,
+        &bake.tolerance,
+        rays,
+        points,
+        0.0,
+        11,
+    )
+    .mean_abs_error
 }
 
 /// The bakes of `input` with two threads (`two`) and one (`one`) are byte-identical (`what`
 /// names them), validator-clean, and keep the input's open boundary (its length and edge
 /// count): crack-free.
-fn assert_deterministic_valid_crack_free(
+pub(crate) fn assert_deterministic_valid_crack_free(
     input: &std::path::Path,
     two: &std::path::Path,
     one: &std::path::Path,
