@@ -431,26 +431,63 @@ fn outline_eee_pairs(
                 classify_silhouette(p, q, opposite, &x.family(), eps) == EdgeRole::Generator
             })
     };
-    let mut capable: Vec<(Element, [DVec3; 2])> = Vec::new();
+    let capable = capable_edges(faces, occluders, casts, |ends, opposite| {
+        silhouette_somewhere(ends, opposite).then_some(())
+    });
+    let shaft = |ends: [DVec3; 2], _: &()| {
+        let mut pts = Vec::with_capacity(10);
+        for x in rect {
+            x.shaft_points(&ends, faces.diagonal, &mut pts);
+        }
+        pts.extend(ends);
+        pts
+    };
+    shaft_pairs(faces, &capable, shaft, |_, _, _| true, eps)
+}
+
+/// The casting occluder edges (`casts`) with what `capable` finds of them (from their ends
+/// and their faces' third corners; None: not capable), sorted by element, deduplicated.
+fn capable_edges<D: Send>(
+    faces: &SceneFaces,
+    occluders: &[usize],
+    casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
+    capable: impl Fn([DVec3; 2], &[DVec3]) -> Option<D> + Sync,
+) -> Vec<(Element, [DVec3; 2], D)> {
+    let mut out: Vec<(Element, [DVec3; 2], D)> = Vec::new();
     for &i in occluders {
         let mesh = &faces.prepared.instances[i];
         let found: Vec<_> = (0..mesh.topology.edges.len() as u32)
             .into_par_iter()
             .filter_map(|e| {
                 let (ends, opposite) = mesh.edge_and_opposite_corners(e);
-                (casts(ends[0], ends[1]) && silhouette_somewhere(ends, &opposite)).then_some((
-                    Element::Edge {
-                        instance: i as u32,
-                        edge: e,
-                    },
-                    ends,
-                ))
+                if !casts(ends[0], ends[1]) {
+                    return None;
+                }
+                let element = Element::Edge {
+                    instance: i as u32,
+                    edge: e,
+                };
+                Some((element, ends, capable(ends, &opposite)?))
             })
             .collect();
-        capable.extend(found);
+        out.extend(found);
     }
-    capable.sort_by_key(|c| c.0);
-    capable.dedup_by_key(|c| c.0);
+    out.sort_by_key(|c| c.0);
+    out.dedup_by_key(|c| c.0);
+    out
+}
+
+/// Every pair (E1 < E2, sharing no vertex) of the `capable` edges (sorted by element) whose
+/// nearer edge lies in the farther's shaft: for each edge, the BVH gives the occluder faces
+/// meeting the hull of `shaft(its ends, its data)`, and their capable edges are paired with
+/// it where `keep(its data, theirs, [E1, E2])`. Sorted, deduplicated.
+fn shaft_pairs<D: Sync>(
+    faces: &SceneFaces,
+    capable: &[(Element, [DVec3; 2], D)],
+    shaft: impl Fn([DVec3; 2], &D) -> Vec<DVec3> + Sync,
+    keep: impl Fn(&D, &D, [Element; 2]) -> bool + Sync,
+    eps: f64,
+) -> Vec<(Element, Element)> {
     let ends_of = |e: Element| match e {
         Element::Edge { instance, edge } => {
             faces.prepared.instances[instance as usize].topology.edges[edge as usize].v
@@ -459,16 +496,12 @@ fn outline_eee_pairs(
     };
     let mut out: Vec<(Element, Element)> = capable
         .par_iter()
-        .flat_map_iter(|&(e1, [a, b])| {
-            let mut pts = Vec::with_capacity(10);
-            for x in rect {
-                x.shaft_points(&[a, b], faces.diagonal, &mut pts);
-            }
-            pts.extend([a, b]);
-            let shaft = Hull::of(&pts, eps);
+        .flat_map_iter(|(e1, ends, d1)| {
+            let e1 = *e1;
+            let hull = Hull::of(&shaft(*ends, d1), eps);
             let mut near: Vec<Element> = Vec::new();
             faces.bvh.query_where(
-                |bx| shaft.overlaps(bx),
+                |bx| hull.overlaps(bx),
                 |g| {
                     if !faces.is_occluder[g as usize] {
                         return;
@@ -488,9 +521,9 @@ fn outline_eee_pairs(
             );
             near.sort_unstable();
             near.dedup();
-            let (capable, ends_of) = (&capable, &ends_of);
+            let (ends_of, keep) = (&ends_of, &keep);
             near.into_iter().filter_map(move |e2| {
-                capable.binary_search_by_key(&e2, |c| c.0).ok()?;
+                let j = capable.binary_search_by_key(&e2, |c| c.0).ok()?;
                 let (Element::Edge { instance: i1, .. }, Element::Edge { instance: i2, .. }) =
                     (e1, e2)
                 else {
@@ -501,7 +534,8 @@ fn outline_eee_pairs(
                 if e2 == e1 || (i1 == i2 && v1.iter().any(|v| v2.contains(v))) {
                     return None;
                 }
-                Some((e1.min(e2), e1.max(e2)))
+                let natives = [e1.min(e2), e1.max(e2)];
+                keep(d1, &capable[j].2, natives).then_some((natives[0], natives[1]))
             })
         })
         .collect();
@@ -2162,92 +2196,22 @@ fn complete_eee_candidates(
     casts: &(dyn Fn(DVec3, DVec3) -> bool + Sync),
     eps: f64,
 ) -> Vec<(Element, Element)> {
-    let mut capable: Vec<(Element, [DVec3; 2], (f64, f64))> = Vec::new();
-    for &i in occluders {
-        let mesh = &faces.prepared.instances[i];
-        let found: Vec<_> = (0..mesh.topology.edges.len() as u32)
-            .into_par_iter()
-            .filter_map(|e| {
-                let (ends, opposite) = mesh.edge_and_opposite_corners(e);
-                if !casts(ends[0], ends[1]) {
-                    return None;
-                }
-                let range = silhouette_range(ends, &opposite, emitter, eps)?;
-                let element = Element::Edge {
-                    instance: i as u32,
-                    edge: e,
-                };
-                Some((element, ends, range))
-            })
-            .collect();
-        capable.extend(found);
-    }
-    capable.sort_by_key(|c| c.0);
-    capable.dedup_by_key(|c| c.0);
-    let ends_of = |e: Element| match e {
-        Element::Edge { instance, edge } => {
-            faces.prepared.instances[instance as usize].topology.edges[edge as usize].v
+    let capable = capable_edges(faces, occluders, casts, |ends, opposite| {
+        silhouette_range(ends, opposite, emitter, eps)
+    });
+    let shaft = |ends: [DVec3; 2], &(lo, hi): &(f64, f64)| {
+        let mut pts = ends.to_vec();
+        for t in [lo, hi] {
+            emitter.at(t).shaft_points(&ends, faces.diagonal, &mut pts);
         }
-        Element::Vertex { .. } => [NONE; 2],
+        pts
     };
-    let mut out: Vec<(Element, Element)> = capable
-        .par_iter()
-        .flat_map_iter(|&(e1, [a, b], (lo, hi))| {
-            let mut pts = vec![a, b];
-            for t in [lo, hi] {
-                emitter
-                    .at(t)
-                    .shaft_points(&[a, b], faces.diagonal, &mut pts);
-            }
-            let shaft = Hull::of(&pts, eps);
-            let mut near: Vec<Element> = Vec::new();
-            faces.bvh.query_where(
-                |bx| shaft.overlaps(bx),
-                |g| {
-                    if !faces.is_occluder[g as usize] {
-                        return;
-                    }
-                    let r = faces.faces[g as usize];
-                    let topo = &faces.prepared.instances[r.instance as usize].topology;
-                    for &edge in &topo.face_edges[r.face as usize] {
-                        if edge != NONE {
-                            near.push(Element::Edge {
-                                instance: r.instance,
-                                edge,
-                            });
-                        }
-                    }
-                },
-            );
-            near.sort_unstable();
-            near.dedup();
-            let (capable, ends_of) = (&capable, &ends_of);
-            near.into_iter().filter_map(move |e2| {
-                let j = capable.binary_search_by_key(&e2, |c| c.0).ok()?;
-                let (lo2, hi2) = capable[j].2;
-                let (Element::Edge { instance: i1, .. }, Element::Edge { instance: i2, .. }) =
-                    (e1, e2)
-                else {
-                    return None;
-                };
-                let (v1, v2) = (ends_of(e1), ends_of(e2));
-                // Edges through one vertex: their lines all pass through it (a VE wedge).
-                if e2 == e1
-                    || lo2 > hi
-                    || hi2 < lo
-                    || (i1 == i2 && v1.iter().any(|v| v2.contains(v)))
-                {
-                    return None;
-                }
-                let natives = [e1.min(e2), e1.max(e2)];
-                let eee = Eee::new(faces, emitter, away, natives, eps)?;
-                (!eee.windows().is_empty()).then_some((natives[0], natives[1]))
-            })
-        })
-        .collect();
-    out.sort_unstable();
-    out.dedup();
-    out
+    let keep = |&(lo, hi): &(f64, f64), &(lo2, hi2): &(f64, f64), natives| {
+        lo2 <= hi
+            && hi2 >= lo
+            && Eee::new(faces, emitter, away, natives, eps).is_some_and(|e| !e.windows().is_empty())
+    };
+    shaft_pairs(faces, &capable, shaft, keep, eps)
 }
 
 /// The hull of the t on emitter edge `emitter` from which edge `ends` (its faces' third
